@@ -1,9 +1,10 @@
 """Training throughput on BallbotRecovery-v0: our DDPG against SB3's.
 
-    python benchmarks/train_speed.py [--steps 3000]
+    python benchmarks/train_speed.py [--steps 3000] [--rounds 3]
 
 Prints, in one run on this machine:
-  - the environment's own step rate (zero action, no learning);
+  - the environment's own step rate (no learning), at zero action and with
+    the training's exploration noise (sigma 0.2), a ceiling for training;
   - our DDPG's training throughput, environment steps per second with its
     updates (the paper's hyperparameters: 64x64 networks, batch 128, 0.5
     gradient steps per environment step, after ``learning_starts``), as
@@ -13,7 +14,10 @@ Prints, in one run on this machine:
     norm, so ours runs without it here too; the action joins the critic at
     its input, as in SB3), with torch's default threads and with one.
 Throughput is measured over the steps after learning starts, so updates are
-included.  Target (issue): ours at least 1.5x SB3's.
+included.  The machine's speed drifts by tens of percent over minutes, so
+the runs are interleaved in rounds and each round's ratio compares runs made
+a minute apart; the median over rounds is the figure.  Target (issue): ours
+at least 1.5x SB3's.
 """
 
 import argparse
@@ -31,12 +35,16 @@ from ballbot_drake.training.loop import train
 ENV = "BallbotRecovery-v0"
 
 
-def env_rate(steps: int) -> float:
+def env_rate(steps: int, sigma: float = 0.0) -> float:
+    """Zero actions (the LQR alone), or Gaussian ones of std sigma (the
+    exploration noise of training, which makes the contacts harder)."""
     env = gym.make(ENV)
     env.reset(seed=0)
+    rng = np.random.default_rng(0)
     start, n = time.perf_counter(), 0
     while n < steps:
-        _, _, terminated, truncated, _ = env.step(np.zeros(2))
+        action = np.clip(rng.normal(0.0, sigma, 2), -1.0, 1.0) if sigma else np.zeros(2)
+        _, _, terminated, truncated, _ = env.step(action)
         n += 1
         if terminated or truncated:
             env.reset(seed=n)
@@ -95,20 +103,39 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="timed steps per run")
     parser.add_argument("--learning-starts", type=int, default=500)
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="rounds of all runs, interleaved (the machine's speed drifts)")
     args = parser.parse_args()
+    if args.steps < 500 or args.learning_starts < 128 or args.rounds < 1:
+        parser.error("needs --steps >= 500, --learning-starts >= 128 (a batch) and --rounds >= 1")
     default_threads = torch.get_num_threads()
-    rates = {"environment alone (zero action)": env_rate(args.steps)}
-    rates["ours (paper.yaml)"] = ours_rate(args.steps, args.learning_starts)
-    rates["ours (paper_fast.yaml)"] = ours_rate(args.steps, args.learning_starts, fast=True)
-    rates[f"SB3 DDPG ({default_threads} torch threads)"] = sb3_rate(
-        args.steps, args.learning_starts, default_threads)
-    rates["SB3 DDPG (1 torch thread)"] = sb3_rate(args.steps, args.learning_starts, 1)
-    print(f"BallbotRecovery-v0, {args.steps} timed steps each")
+    runs = {
+        "environment alone (zero action)": lambda: env_rate(args.steps),
+        "environment alone (noise 0.2)": lambda: env_rate(args.steps, 0.2),
+        "ours (paper_fast.yaml)": lambda: ours_rate(args.steps, args.learning_starts, fast=True),
+        "SB3 DDPG (1 torch thread)": lambda: sb3_rate(args.steps, args.learning_starts, 1),
+        "ours (paper.yaml)": lambda: ours_rate(args.steps, args.learning_starts),
+        f"SB3 DDPG ({default_threads} torch threads)": lambda: sb3_rate(
+            args.steps, args.learning_starts, default_threads),
+    }
+    rates = {name: [] for name in runs}
+    ratios = {"ours (paper_fast.yaml)": [], "ours (paper.yaml)": []}
+    for r in range(args.rounds):
+        for name, run in runs.items():
+            rates[name].append(run())
+        best_sb3 = max(v[-1] for k, v in rates.items() if k.startswith("SB3"))
+        for name in ratios:
+            ratios[name].append(rates[name][-1] / best_sb3)
+        print(f"round {r + 1}/{args.rounds}: " + ", ".join(
+            f"{name} {rate[-1]:.1f}" for name, rate in rates.items()), flush=True)
+    print(f"BallbotRecovery-v0, {args.steps} timed steps a run, {args.rounds} rounds "
+          "(steps/s: median and range)")
     for name, rate in rates.items():
-        print(f"  {name:<34} {rate:7.1f} steps/s")
-    best_sb3 = max(v for k, v in rates.items() if k.startswith("SB3"))
-    for name in ("ours (paper.yaml)", "ours (paper_fast.yaml)"):
-        print(f"  {name} / best SB3: {rates[name] / best_sb3:.2f}x (target >= 1.5x)")
+        print(f"  {name:<34} {np.median(rate):7.1f}  ({min(rate):.1f}-{max(rate):.1f})")
+    for name, ratio in ratios.items():
+        each = ", ".join(f"{x:.2f}" for x in ratio)
+        print(f"  {name} / best SB3 of its round: median {np.median(ratio):.2f}x "
+              f"({each}) (target >= 1.5x)")
 
 
 if __name__ == "__main__":

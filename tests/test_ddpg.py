@@ -14,7 +14,7 @@ from ballbot_drake.training.config import (
     config_to_dict,
     load_training_config,
 )
-from ballbot_drake.training.ddpg import DDPG, Actor, Critic, soft_update
+from ballbot_drake.training.ddpg import DDPG, Actor, Critic, numpy_actor, soft_update
 from ballbot_drake.training.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ballbot_drake.training.policy_io import PolicyFileError, load_policy, save_policy
 from ballbot_drake.training.replay import ReplayBuffer
@@ -135,6 +135,30 @@ def test_observations_are_clipped_inside_the_networks():
     unclipped.load_state_dict(actor.state_dict())
     assert not torch.equal(unclipped(torch.tensor([[70.0, -90.0]])),
                            unclipped(torch.tensor([[5.0, -5.0]])))
+
+
+@pytest.mark.parametrize("layer_norm,obs_clip", [(True, 5.0), (False, 5.0), (True, None)])
+def test_numpy_actor_matches_the_torch_actor(layer_norm, obs_clip):
+    """The copy that acts in the env's process (train.async_env)."""
+    torch.manual_seed(0)
+    actor = Actor(7, 2, (64, 64), layer_norm, obs_clip, final_layer_init=None)
+    with torch.no_grad():  # non-trivial gains and offsets, outputs away from 0
+        for p in actor.parameters():
+            p.add_(0.3 * torch.randn_like(p))
+    copy_ = numpy_actor(actor)
+    obs = np.random.default_rng(1).normal(0.0, 4.0, size=(200, 7))  # some beyond the clip
+    want = actor(torch.as_tensor(obs, dtype=torch.float32)).detach().numpy()
+    got = np.array([copy_(o) for o in obs])
+    assert got.dtype == np.float64 and got.shape == (200, 2)
+    assert np.abs(want).max() > 0.5  # a test of something
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)  # float32 rounding
+    noise = np.array([0.4, -3.0])
+    np.testing.assert_array_equal(copy_.act_unit(obs[0], noise),
+                                  np.clip(copy_(obs[0]) + noise, -1.0, 1.0))
+    # A copy: training the actor afterwards leaves it alone.
+    with torch.no_grad():
+        actor.out.bias.add_(1.0)
+    np.testing.assert_array_equal(copy_(obs[0]), got[0])
 
 
 def test_critic_takes_the_action_after_its_first_layer_or_at_its_input():

@@ -71,3 +71,53 @@ def test_a_dropped_env_takes_its_process_with_it():
     gc.collect()
     process.join(timeout=10)
     assert not process.is_alive()
+
+
+def test_the_child_acts_like_the_agent_and_drops_acts_past_an_episode_end():
+    """act_async / act_wait, as train.async_env uses them on Pendulum-v1."""
+    import torch
+
+    from ballbot_drake.training.ddpg import Actor, numpy_actor
+    from ballbot_drake.training.numpy_actor import scale_action
+
+    torch.manual_seed(0)
+    actor = numpy_actor(Actor(3, 1, (16, 16), True, None, final_layer_init=None))
+    local = gym.make("Pendulum-v1")
+    remote = SubprocessEnv("Pendulum-v1")
+    low = local.action_space.low.astype(np.float64)
+    high = local.action_space.high.astype(np.float64)
+    rng = np.random.default_rng(0)
+    try:
+        local.reset(seed=5)
+        remote.reset(seed=5)
+        def act(j):  # step j: a fixed action if j is odd, else the actor + noise
+            if j % 2:
+                return None, np.array([0.3]), None
+            return (actor if j == 0 else None), None, rng.normal(0.0, 0.1, 1)
+
+        remote.act_async(*act(0))  # the actor goes with the first act only
+        for i in range(200):  # Pendulum truncates at 200
+            remote.act_async(*act(i + 1))  # sent before step i's result is in
+            unit, got_obs, reward, terminated, truncated, _ = remote.act_wait()
+            if i % 2:
+                np.testing.assert_array_equal(unit, [0.3])
+            else:
+                assert unit.shape == (1,) and -1.0 <= unit[0] <= 1.0 and unit[0] != 0.3
+            want = local.step(scale_action(unit, low, high))  # as the loop steps
+            np.testing.assert_array_equal(got_obs, want[0])
+            assert (reward, terminated, truncated) == want[1:4]
+        assert truncated  # the act sent ahead of it was dropped by the child
+        with pytest.raises(RuntimeError, match="reset first"):
+            remote.act_async(None, np.array([0.0]), None)
+        # Nothing left in flight: a reset and an attribute come straight back.
+        a, _ = local.reset(seed=6)
+        b, _ = remote.reset(seed=6)
+        np.testing.assert_array_equal(a, b)
+        remote.act_async(None, None, np.zeros(1))  # the kept actor acts again
+        remote.act_wait()
+        remote.act_async(None, None, np.zeros(1))  # still in flight at get_attr
+        assert remote.get_wrapper_attr("spec").max_episode_steps == 200
+    finally:
+        remote.close()
+        local.close()
+    assert remote._process.exitcode == 0

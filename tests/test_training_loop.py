@@ -278,10 +278,16 @@ def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
     train(cfg(102), tmp_path / "a", resume=True, progress=False)
     train(cfg(102), tmp_path / "b", progress=False)
     assert_same_checkpoint(tmp_path / "a" / CHECKPOINT, tmp_path / "b" / CHECKPOINT)
-    # The transitions are the sequential loop's (the warm-up does not depend
-    # on the updates); only the updates lag one transition behind.
+    # The transitions are the sequential loop's: the warm-up (50 steps, across
+    # an episode's end, where the env process drops the act sent ahead) bit
+    # for bit; then the initial actor (the critic burns in for 10 updates, 20
+    # steps), which acts in the env process in NumPy, so to float32 rounding.
+    # Only the updates lag one transition behind.
     train(ballbot_config(60), tmp_path / "s", progress=False)
     train(cfg(60), tmp_path / "p", progress=False)
     s = read_checkpoint(tmp_path / "s" / CHECKPOINT)["buffer"]
     p = read_checkpoint(tmp_path / "p" / CHECKPOINT)["buffer"]
-    assert torch.equal(s["obs"], p["obs"]) and torch.equal(s["actions"], p["actions"])
+    for key in ("obs", "actions", "rewards", "next_obs"):
+        assert torch.equal(s[key][:50], p[key][:50]), key
+        torch.testing.assert_close(p[key][50:60], s[key][50:60], rtol=0, atol=1e-5)
+    assert not torch.equal(p["actions"][50:60], p["actions"][40:50])  # the actor's now

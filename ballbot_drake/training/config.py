@@ -96,9 +96,10 @@ class TrainConfig:
     checkpoint_every: int = 10_000  # at the first episode end after each multiple
     seed: int = 0
     torch_threads: int = 1  # torch.set_num_threads; 0 leaves torch's default
-    # Step the training env in its own process, overlapping the simulation
-    # with the updates (which then sample without the newest transition;
-    # see training/remote_env.py).  Worth it when the env step is slow.
+    # Step the training env in its own process, which also acts (with a NumPy
+    # copy of the actor), overlapping the simulation with the updates (which
+    # then sample without the newest transition; see training/remote_env.py).
+    # Worth it when the env step is slow.
     async_env: bool = False
 
 

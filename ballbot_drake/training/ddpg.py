@@ -36,6 +36,7 @@ from torch import nn
 
 from ballbot_drake.training.config import DDPGConfig
 from ballbot_drake.training.noise import make_noise
+from ballbot_drake.training.numpy_actor import NumpyActor, scale_action
 from ballbot_drake.training.replay import Batch
 
 
@@ -112,6 +113,19 @@ class Critic(nn.Module):
 
 
 @torch.no_grad()
+@torch.no_grad()
+def numpy_actor(actor: Actor) -> NumpyActor:
+    """A NumPy copy of the actor (to act in another process, see remote_env)."""
+    hidden = []
+    for linear, norm in zip(actor.body.linears, actor.body.norms):
+        ln = isinstance(norm, nn.LayerNorm)
+        hidden.append((linear.weight.numpy().copy(), linear.bias.numpy().copy(),
+                       norm.weight.numpy().copy() if ln else None,
+                       norm.bias.numpy().copy() if ln else None, norm.eps if ln else 0.0))
+    out = (actor.out.weight.numpy().copy(), actor.out.bias.numpy().copy())
+    return NumpyActor(hidden, out, actor.obs_clip)
+
+
 def soft_update(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
     """target <- tau * source + (1 - tau) * target, in place."""
     torch._foreach_mul_(target, 1.0 - tau)
@@ -144,6 +158,7 @@ class DDPG:
         self.noise = make_noise(c.noise_type, act_dim, c.noise_sigma, c.noise_theta,
                                 c.noise_dt, noise_rng or np.random.default_rng())
         self.n_updates = 0
+        self.actor_version = 0  # counts changes of the actor's weights
         # Parameter lists for the soft updates, built once.
         self._pairs = [
             (list(self.actor_target.parameters()), list(self.actor.parameters())),
@@ -154,8 +169,7 @@ class DDPG:
 
     def scale_action(self, unit_action: np.ndarray) -> np.ndarray:
         """[-1, 1] -> [low, high]."""
-        return self.action_low + 0.5 * (np.asarray(unit_action) + 1.0) * (
-            self.action_high - self.action_low)
+        return scale_action(unit_action, self.action_low, self.action_high)
 
     def unscale_action(self, action: np.ndarray) -> np.ndarray:
         """[low, high] -> [-1, 1]."""
@@ -163,12 +177,15 @@ class DDPG:
             self.action_high - self.action_low) - 1.0
 
     @torch.no_grad()
-    def act_unit(self, obs: np.ndarray, noise: bool = False) -> np.ndarray:
-        """The actor's normalised action (float64), plus clipped noise if asked."""
+    def act_unit(self, obs: np.ndarray, noise: bool | np.ndarray = False) -> np.ndarray:
+        """The actor's normalised action (float64), plus noise, clipped: a draw
+        of the agent's noise process if ``noise`` is True, or the sample given."""
         obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32))
         action = self.actor(obs_t).numpy().astype(np.float64)
-        if noise:
-            action = np.clip(action + self.noise(), -1.0, 1.0)
+        if noise is True:
+            noise = self.noise()
+        if noise is not False and noise is not None:
+            action = np.clip(action + noise, -1.0, 1.0)
         return action
 
     def act(self, obs: np.ndarray, noise: bool = False) -> np.ndarray:
@@ -203,6 +220,7 @@ class DDPG:
             self.actor_optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.actor_optimizer.step()
+            self.actor_version += 1
             actor_loss = loss.item()
 
         for target, source in self._pairs:
@@ -234,3 +252,4 @@ class DDPG:
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         self.noise.load_state_dict(state["noise"])
         self.n_updates = int(state["n_updates"])
+        self.actor_version += 1

@@ -67,7 +67,7 @@ from ballbot_drake.training.config import (
     config_from_dict,
     config_to_dict,
 )
-from ballbot_drake.training.ddpg import DDPG
+from ballbot_drake.training.ddpg import DDPG, numpy_actor
 from ballbot_drake.training.policy_io import atomic_torch_save, atomic_write, save_policy
 from ballbot_drake.training.remote_env import SubprocessEnv
 from ballbot_drake.training.replay import ReplayBuffer
@@ -578,14 +578,34 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
                             (json.dumps(meta, indent=2, allow_nan=True) + "\n").encode())
         return path
 
-    def warmup_action(obs) -> np.ndarray:
-        if d.warmup == "zero":  # env action 0: for a residual env, the controller alone
-            base = np.clip(agent.unscale_action(np.zeros(act_dim)), -1.0, 1.0)
-        elif d.warmup == "uniform":
-            base = agent.unscale_action(env.action_space.sample())
-        else:  # "actor"
-            base = agent.act_unit(obs, noise=False)
-        return np.clip(base + agent.noise(), -1.0, 1.0)
+    def plan_action(at_step: int) -> tuple[np.ndarray | None, np.ndarray]:
+        """The normalised action of step ``at_step`` as (fixed action, None) or
+        (None, noise for the actor's action): warm-up or actor + noise."""
+        if at_step < d.warmup_steps and d.warmup != "actor":
+            if d.warmup == "zero":  # env action 0: for a residual env, the controller alone
+                base = np.clip(agent.unscale_action(np.zeros(act_dim)), -1.0, 1.0)
+            else:  # "uniform"
+                base = agent.unscale_action(env.action_space.sample())
+            return np.clip(base + agent.noise(), -1.0, 1.0), None
+        return None, agent.noise()  # warm-up "actor" too: the actor + noise
+
+    sent_version = [None]  # the actor weights the env process has
+
+    def send_action(at_step: int) -> None:
+        """async_env: what step ``at_step`` does, to the env process."""
+        unit, noise = plan_action(at_step)
+        actor = None
+        if unit is None and sent_version[0] != agent.actor_version:
+            actor, sent_version[0] = numpy_actor(agent.actor), agent.actor_version
+        env.act_async(actor, unit, noise)
+
+    def rewind_point():
+        return agent.noise.state_dict(), env.action_space.np_random.bit_generator.state
+
+    def rewind(point) -> None:
+        """Takes back the random draws made for a step that did not come."""
+        agent.noise.load_state_dict(point[0])
+        env.action_space.np_random.bit_generator.state = point[1]
 
     bar = tqdm(total=t.total_steps, initial=step, unit="step", disable=not progress,
                dynamic_ncols=True, file=sys.stderr, mininterval=0.5)
@@ -593,6 +613,7 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     next_checkpoint = (step // t.checkpoint_every + 1) * t.checkpoint_every
     result = None
     need_reset, obs = True, None
+    sent_ahead = False  # async_env: the next step's action is already with the env
     ep_return, ep_length = 0.0, 0
     stop = _StopRequest()
     try:
@@ -609,18 +630,25 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
                 agent.noise.reset()
                 need_reset, ep_return, ep_length = False, 0.0, 0
 
-            # Act: warm-up action or actor + noise, in normalised units.
-            if step < d.warmup_steps:
-                unit_action = warmup_action(obs)
-            else:
-                unit_action = agent.act_unit(obs, noise=True)
-            action = agent.scale_action(unit_action)
             if t.async_env:  # the simulation runs in its process while we learn
-                env.step_async(action)
-                learn(step + 1)
-                next_obs, reward, terminated, truncated, info = env.step_wait()
-            else:
-                next_obs, reward, terminated, truncated, info = env.step(action)
+                if not sent_ahead:
+                    send_action(step)
+                learn(step + 1)  # the replay buffer does not hold this step yet
+                sent_ahead = step + 1 < t.total_steps
+                if sent_ahead:  # the env goes on to it at once, unless the episode ends
+                    noise_state = rewind_point()
+                    send_action(step + 1)
+                unit_action, next_obs, reward, terminated, truncated, info = env.act_wait(
+                    spin_s=0.0)  # waiting is off the env's critical path: free the core
+                if sent_ahead and (terminated or truncated):  # that step will not come
+                    rewind(noise_state)
+                    sent_ahead = False
+            else:  # act (warm-up action or actor + noise, normalised units), step
+                unit_action, noise = plan_action(step)
+                if unit_action is None:
+                    unit_action = agent.act_unit(obs, noise)
+                next_obs, reward, terminated, truncated, info = env.step(
+                    agent.scale_action(unit_action))
             step += 1
             buffer.add(obs, unit_action, float(reward), next_obs, terminated)
             obs = next_obs

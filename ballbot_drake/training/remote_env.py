@@ -1,20 +1,30 @@
-"""A gymnasium environment stepped in its own process.
+"""A gymnasium environment stepped in its own process, which can also act.
 
-With ``train.async_env`` the training loop sends the action for step t,
-does its gradient updates while the simulation runs on the other core, and
-then collects the result: simulation and learning overlap.  The updates of
-step t then sample the replay buffer without transition t (it is still in
-flight), one transition behind the sequential loop; everything stays
-deterministic.
+With ``train.async_env`` the simulation runs in a child process while the
+training loop does its gradient updates on the other core.  The child acts
+itself, with a NumPy copy of the actor (``numpy_actor.NumpyActor``), on the
+observation it has just produced: the loop sends, ahead of time, what the
+next step needs (the actor, when its weights have changed; the exploration
+noise; or a fixed warm-up action) with ``act_async``, and collects the
+transition, with the action taken, from ``act_wait``.  So the simulator goes
+straight from one step to the next, without a round trip to the learner.
+
+Ordering, as the loop uses it: the action of step t+1 comes from the actor
+after the updates of step t+1 (which sample the replay buffer without
+transition t, still in flight: one transition behind the sequential loop),
+as if the loop had acted itself.  An act sent ahead of an episode's end is
+dropped by the child (its env must be reset first; an actor sent with it is
+kept); the loop takes back the random draws it made for it, so the random
+streams stay those of the sequential loop.  Everything stays deterministic.
 
 The child builds the env from its id and keyword arguments (a built Drake
 env cannot be pickled); the parent keeps a copy of the spaces and asks the
-child for anything else (``get_attr``).  Each side polls the pipe briefly
-before blocking on it (``SPIN_S``): on two cores, one each.  A round trip
-then costs about 55 microseconds; a shared-memory mailbox cut that to 30
-but made no difference to training throughput beyond the run-to-run spread
-(benchmarks/train_speed.py's async case, ten interleaved runs each: medians
-308 and 320 steps/s, both ranging over 270-360), so the simpler pipe stays.
+child for anything else (``get_attr``).  The child polls the pipe briefly
+before blocking on it (``SPIN_S``).  Measured (benchmarks/train_speed.py's
+async case): with the parent acting, the simulator waited a median 0.3-0.4
+ms between steps (pipe round trip, replay insert, the actor); acting in the
+child, 0.07 ms, plus the NumPy actor's 0.1 ms.  A shared-memory mailbox in
+place of the pipe was tried before that and measured no faster.
 """
 
 import multiprocessing as mp
@@ -24,15 +34,18 @@ import traceback
 import weakref
 
 import gymnasium as gym
+import numpy as np
+
+from ballbot_drake.training.numpy_actor import scale_action
 
 # Waking a process blocked on a pipe costs a few hundred microseconds on
-# virtual machines, as much as a tenth of a simulation step; both sides
-# therefore poll for up to SPIN_S before they block.
+# virtual machines, as much as a tenth of a simulation step; a process that
+# waits on the critical path therefore polls for up to SPIN_S before it blocks.
 SPIN_S = 0.02
 
 
-def _wait(conn) -> None:
-    deadline = time.perf_counter() + SPIN_S
+def _wait(conn, spin_s: float = SPIN_S) -> None:
+    deadline = time.perf_counter() + spin_s
     while not conn.poll(0.0):
         if time.perf_counter() > deadline:
             conn.poll(None)
@@ -52,15 +65,37 @@ def _worker(conn, env_id: str, kwargs: dict) -> None:
         conn.close()
         return
     conn.send(("ok", (env.observation_space, env.action_space, env.spec)))
+    actor = None  # a NumpyActor, sent with act
+    low = np.asarray(env.action_space.low, dtype=np.float64)  # as DDPG scales actions
+    high = np.asarray(env.action_space.high, dtype=np.float64)
+    obs, done = None, True  # the latest observation; whether its episode has ended
     try:
         while True:
             _wait(conn)
             command, payload = conn.recv()
-            if command == "step":
-                conn.send(("ok", env.step(payload)))
+            if command == "act":
+                new_actor, unit, noise = payload
+                if new_actor is not None:  # kept even when the act is dropped
+                    actor = new_actor
+                if obs is None or (unit is None and actor is None):
+                    conn.send(("error", "act needs a reset first, and an actor or an action"))
+                    continue
+                if done:  # sent ahead for a step that will not come: the episode ended
+                    continue
+                if unit is None:
+                    unit = actor.act_unit(obs, noise)
+                result = env.step(scale_action(unit, low, high))
+                obs, done = result[0], bool(result[2] or result[3])
+                conn.send(("ok", (unit, *result)))
+            elif command == "step":
+                result = env.step(payload)
+                obs, done = result[0], bool(result[2] or result[3])
+                conn.send(("ok", result))
             elif command == "reset":
                 seed, options = payload
-                conn.send(("ok", env.reset(seed=seed, options=options)))
+                result = env.reset(seed=seed, options=options)
+                obs, done = result[0], False
+                conn.send(("ok", result))
             elif command == "get_attr":
                 try:
                     value = env.get_wrapper_attr(payload)
@@ -96,23 +131,26 @@ class SubprocessEnv:
         # However this object goes (closed, dropped after an error), the child
         # and the pipe go with it.
         self._finalizer = weakref.finalize(self, _stop_child, self._process, self._conn)
-        self._waiting = False
+        self._queued = []  # "step" or "act" for each reply still to come, oldest first
+        self._episode_over = False  # an act's episode ended: reset before the next act
         self.closed = False
         self.observation_space, self.action_space, self.spec = self._receive()
 
-    def _receive(self):
+    def _receive(self, spin_s: float = SPIN_S):
         try:
-            _wait(self._conn)
+            _wait(self._conn, spin_s)
             status, payload = self._conn.recv()
         except (EOFError, OSError):  # the child's end of the pipe closed
             self._died()
         if status == "missing":
             raise AttributeError(payload)
         if status != "ok":
+            self._queued.clear()
             raise RuntimeError(f"the environment process failed: {payload}")
         return payload
 
     def _died(self):
+        self._queued.clear()
         self._process.join(timeout=1)
         raise RuntimeError("the environment process died (exit code "
                            f"{self._process.exitcode})") from None
@@ -123,25 +161,62 @@ class SubprocessEnv:
         except OSError:  # BrokenPipeError: the child is gone
             self._died()
 
+    def _next_reply(self, kind: str, spin_s: float = SPIN_S):
+        if not self._queued or self._queued[0] != kind:
+            raise RuntimeError(f"no {kind} in flight (in flight: {self._queued})")
+        self._queued.pop(0)
+        result = self._receive(spin_s)
+        done = result[3] or result[4] if kind == "act" else result[2] or result[3]
+        if done:  # the child drops the acts sent ahead of this episode's end
+            self._queued = [k for k in self._queued if k != "act"]
+            self._episode_over = True
+        return result
+
+    def _drain(self) -> None:
+        """Collects (and drops) the replies still in flight."""
+        while self._queued:
+            self._next_reply(self._queued[0])
+
     def reset(self, *, seed=None, options=None):
+        self._drain()
         self._send(("reset", (seed, options)))
-        return self._receive()
+        result = self._receive()
+        self._episode_over = False
+        return result
 
     def step_async(self, action) -> None:
         self._send(("step", action))
-        self._waiting = True
+        self._queued.append("step")
 
     def step_wait(self):
-        self._waiting = False
-        return self._receive()
+        return self._next_reply("step")
 
     def step(self, action):
         self.step_async(action)
         return self.step_wait()
 
+    # ---- acting in the child ---------------------------------------------
+
+    def act_async(self, actor=None, unit_action=None, noise=None) -> None:
+        """Queues one step for the child, which first keeps ``actor`` (a
+        ``NumpyActor``) if given, then steps with ``unit_action`` (in [-1, 1])
+        if given, else with its actor's action on its latest observation plus
+        ``noise``; the action is scaled to the action space as ``DDPG`` does.
+        Sent ahead of an episode's end, it is dropped (see the module's
+        docstring)."""
+        if self._episode_over:
+            raise RuntimeError("act_async after the episode's end: reset first")
+        self._send(("act", (actor, unit_action, noise)))
+        self._queued.append("act")
+
+    def act_wait(self, spin_s: float = SPIN_S):
+        """(unit_action, obs, reward, terminated, truncated, info) of the oldest act."""
+        return self._next_reply("act", spin_s)
+
     def get_wrapper_attr(self, name: str):
         if name in ("observation_space", "action_space", "spec"):
             return getattr(self, name)
+        self._drain()
         self._send(("get_attr", name))
         return self._receive()
 
@@ -150,8 +225,7 @@ class SubprocessEnv:
             return
         self.closed = True
         try:
-            if self._waiting:
-                self._receive()
+            self._drain()
             self._send(("close", None))
             self._receive()
         except RuntimeError:  # it failed or died: nothing left to close
