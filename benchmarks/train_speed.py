@@ -1,6 +1,6 @@
 """Training throughput on BallbotRecovery-v0: our DDPG against SB3's.
 
-    python benchmarks/train_speed.py [--steps 3000] [--rounds 3]
+    python benchmarks/train_speed.py [--steps 3000] [--rounds 5]
 
 Prints, in one run on this machine:
   - the environment's own step rate (no learning), at zero action and with
@@ -15,9 +15,9 @@ Prints, in one run on this machine:
     its input, as in SB3), with torch's default threads and with one.
 Throughput is measured over the steps after learning starts, so updates are
 included.  The machine's speed drifts by tens of percent over minutes, so
-the runs are interleaved in rounds and each round's ratio compares runs made
-a minute apart; the median over rounds is the figure.  Target (issue): ours
-at least 1.5x SB3's.
+ours (paper_fast.yaml) and SB3 run back to back in rounds; each round's
+ratio takes the better of SB3's two runs in it (which favours SB3), and the
+median over rounds is the figure.  Target (issue): ours at least 1.5x SB3's.
 """
 
 import argparse
@@ -103,39 +103,39 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="timed steps per run")
     parser.add_argument("--learning-starts", type=int, default=500)
-    parser.add_argument("--rounds", type=int, default=3,
-                        help="rounds of all runs, interleaved (the machine's speed drifts)")
+    parser.add_argument("--rounds", type=int, default=5,
+                        help="rounds of ours (paper_fast.yaml) against SB3, back to back")
     args = parser.parse_args()
     if args.steps < 500 or args.learning_starts < 128 or args.rounds < 1:
         parser.error("needs --steps >= 500, --learning-starts >= 128 (a batch) and --rounds >= 1")
+    n, start = args.steps, args.learning_starts
     default_threads = torch.get_num_threads()
-    runs = {
-        "environment alone (zero action)": lambda: env_rate(args.steps),
-        "environment alone (noise 0.2)": lambda: env_rate(args.steps, 0.2),
-        "ours (paper_fast.yaml)": lambda: ours_rate(args.steps, args.learning_starts, fast=True),
-        "SB3 DDPG (1 torch thread)": lambda: sb3_rate(args.steps, args.learning_starts, 1),
-        "ours (paper.yaml)": lambda: ours_rate(args.steps, args.learning_starts),
-        f"SB3 DDPG ({default_threads} torch threads)": lambda: sb3_rate(
-            args.steps, args.learning_starts, default_threads),
-    }
-    rates = {name: [] for name in runs}
-    ratios = {"ours (paper_fast.yaml)": [], "ours (paper.yaml)": []}
+    sb3_names = {"SB3 DDPG (1 torch thread)": 1,
+                 f"SB3 DDPG ({default_threads} torch threads)": default_threads}
+    rates = {name: [] for name in ("ours (paper_fast.yaml)", *sb3_names)}
+    ratios = []
     for r in range(args.rounds):
-        for name, run in runs.items():
-            rates[name].append(run())
-        best_sb3 = max(v[-1] for k, v in rates.items() if k.startswith("SB3"))
-        for name in ratios:
-            ratios[name].append(rates[name][-1] / best_sb3)
+        rates["ours (paper_fast.yaml)"].append(ours_rate(n, start, fast=True))
+        for name, threads in sb3_names.items():
+            rates[name].append(sb3_rate(n, start, threads))
+        best_sb3 = max(rates[name][-1] for name in sb3_names)
+        ratios.append(rates["ours (paper_fast.yaml)"][-1] / best_sb3)
         print(f"round {r + 1}/{args.rounds}: " + ", ".join(
-            f"{name} {rate[-1]:.1f}" for name, rate in rates.items()), flush=True)
-    print(f"BallbotRecovery-v0, {args.steps} timed steps a run, {args.rounds} rounds "
-          "(steps/s: median and range)")
+            f"{name} {rate[-1]:.1f}" for name, rate in rates.items())
+            + f"; ratio {ratios[-1]:.2f}", flush=True)
+    once = {"environment alone (zero action)": env_rate(n),
+            "environment alone (noise 0.2)": env_rate(n, 0.2),
+            "ours (paper.yaml)": ours_rate(n, start)}
+    sb3_median = max(np.median(rates[name]) for name in sb3_names)
+    print(f"\nBallbotRecovery-v0, {n} timed steps a run, steps/s (median and range "
+          f"over {args.rounds} rounds)")
     for name, rate in rates.items():
         print(f"  {name:<34} {np.median(rate):7.1f}  ({min(rate):.1f}-{max(rate):.1f})")
-    for name, ratio in ratios.items():
-        each = ", ".join(f"{x:.2f}" for x in ratio)
-        print(f"  {name} / best SB3 of its round: median {np.median(ratio):.2f}x "
-              f"({each}) (target >= 1.5x)")
+    for name, rate in once.items():
+        print(f"  {name:<34} {rate:7.1f}  (once, after the rounds)")
+    print(f"  ours (paper_fast.yaml) / best SB3 of its round: median {np.median(ratios):.2f}x "
+          f"(rounds: {', '.join(f'{x:.2f}' for x in ratios)}) (target >= 1.5x)")
+    print(f"  ours (paper.yaml) / best SB3 median: {once['ours (paper.yaml)'] / sb3_median:.2f}x")
 
 
 if __name__ == "__main__":

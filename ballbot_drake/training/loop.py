@@ -638,8 +638,7 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
                 if sent_ahead:  # the env goes on to it at once, unless the episode ends
                     noise_state = rewind_point()
                     send_action(step + 1)
-                unit_action, next_obs, reward, terminated, truncated, info = env.act_wait(
-                    spin_s=0.0)  # waiting is off the env's critical path: free the core
+                unit_action, next_obs, reward, terminated, truncated, info = env.act_wait()
                 if sent_ahead and (terminated or truncated):  # that step will not come
                     rewind(noise_state)
                     sent_ahead = False

@@ -19,7 +19,7 @@ streams stay those of the sequential loop.  Everything stays deterministic.
 
 The child builds the env from its id and keyword arguments (a built Drake
 env cannot be pickled); the parent keeps a copy of the spaces and asks the
-child for anything else (``get_attr``).  The child polls the pipe briefly
+child for anything else (``get_attr``).  Both sides poll the pipe briefly
 before blocking on it (``SPIN_S``).  Measured (benchmarks/train_speed.py's
 async case): with the parent acting, the simulator waited a median 0.3-0.4
 ms between steps (pipe round trip, replay insert, the actor); acting in the
@@ -39,13 +39,13 @@ import numpy as np
 from ballbot_drake.training.numpy_actor import scale_action
 
 # Waking a process blocked on a pipe costs a few hundred microseconds on
-# virtual machines, as much as a tenth of a simulation step; a process that
-# waits on the critical path therefore polls for up to SPIN_S before it blocks.
+# virtual machines (more when the host is busy), as much as a tenth of a
+# simulation step; both sides therefore poll for up to SPIN_S before they block.
 SPIN_S = 0.02
 
 
-def _wait(conn, spin_s: float = SPIN_S) -> None:
-    deadline = time.perf_counter() + spin_s
+def _wait(conn) -> None:
+    deadline = time.perf_counter() + SPIN_S
     while not conn.poll(0.0):
         if time.perf_counter() > deadline:
             conn.poll(None)
@@ -136,9 +136,9 @@ class SubprocessEnv:
         self.closed = False
         self.observation_space, self.action_space, self.spec = self._receive()
 
-    def _receive(self, spin_s: float = SPIN_S):
+    def _receive(self):
         try:
-            _wait(self._conn, spin_s)
+            _wait(self._conn)
             status, payload = self._conn.recv()
         except (EOFError, OSError):  # the child's end of the pipe closed
             self._died()
@@ -161,11 +161,11 @@ class SubprocessEnv:
         except OSError:  # BrokenPipeError: the child is gone
             self._died()
 
-    def _next_reply(self, kind: str, spin_s: float = SPIN_S):
+    def _next_reply(self, kind: str):
         if not self._queued or self._queued[0] != kind:
             raise RuntimeError(f"no {kind} in flight (in flight: {self._queued})")
         self._queued.pop(0)
-        result = self._receive(spin_s)
+        result = self._receive()
         done = result[3] or result[4] if kind == "act" else result[2] or result[3]
         if done:  # the child drops the acts sent ahead of this episode's end
             self._queued = [k for k in self._queued if k != "act"]
@@ -209,9 +209,9 @@ class SubprocessEnv:
         self._send(("act", (actor, unit_action, noise)))
         self._queued.append("act")
 
-    def act_wait(self, spin_s: float = SPIN_S):
+    def act_wait(self):
         """(unit_action, obs, reward, terminated, truncated, info) of the oldest act."""
-        return self._next_reply("act", spin_s)
+        return self._next_reply("act")
 
     def get_wrapper_attr(self, name: str):
         if name in ("observation_space", "action_space", "spec"):
