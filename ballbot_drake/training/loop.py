@@ -12,6 +12,10 @@ ddpg_continuous_action.py:
    an episode end log it and maybe checkpoint;
 5. write the final checkpoint, ``policy.pt`` and ``policy.json``.
 
+With ``train.async_env`` step 4 is pipelined: the env's own process takes
+the step and computes its action (``remote_env``), the loop sends each
+step's orders one step ahead and does the updates meanwhile.
+
 After every evaluation that beats the best so far (recovered fraction first,
 mean return to break ties; mean return alone for envs without "recovered"),
 the actor is also written to ``best_policy.pt`` and ``best_policy.json``.
