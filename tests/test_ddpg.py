@@ -212,6 +212,9 @@ def test_update_moves_targets_by_tau_toward_the_trained_networks():
         for name, value in target.state_dict().items():
             expected = 0.1 * net.state_dict()[name] + 0.9 * old[name]
             torch.testing.assert_close(value, expected, rtol=1e-6, atol=1e-7)
+        # Outside autograd: no graph that grows with every update.
+        for p in target.parameters():
+            assert not p.requires_grad and p.grad_fn is None
 
 
 def test_critic_burn_in_leaves_the_actor_alone():

@@ -112,20 +112,22 @@ class Critic(nn.Module):
         return [linear.weight for linear in self.body.linears]
 
 
-@torch.no_grad()
-@torch.no_grad()
 def numpy_actor(actor: Actor) -> NumpyActor:
     """A NumPy copy of the actor (to act in another process, see remote_env)."""
+    def array(tensor):
+        return tensor.detach().numpy().copy()
+
     hidden = []
     for linear, norm in zip(actor.body.linears, actor.body.norms):
-        ln = isinstance(norm, nn.LayerNorm)
-        hidden.append((linear.weight.numpy().copy(), linear.bias.numpy().copy(),
-                       norm.weight.numpy().copy() if ln else None,
-                       norm.bias.numpy().copy() if ln else None, norm.eps if ln else 0.0))
-    out = (actor.out.weight.numpy().copy(), actor.out.bias.numpy().copy())
-    return NumpyActor(hidden, out, actor.obs_clip)
+        if isinstance(norm, nn.LayerNorm):
+            hidden.append((array(linear.weight), array(linear.bias), array(norm.weight),
+                           array(norm.bias), norm.eps))
+        else:
+            hidden.append((array(linear.weight), array(linear.bias), None, None, 0.0))
+    return NumpyActor(hidden, (array(actor.out.weight), array(actor.out.bias)), actor.obs_clip)
 
 
+@torch.no_grad()
 def soft_update(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
     """target <- tau * source + (1 - tau) * target, in place."""
     torch._foreach_mul_(target, 1.0 - tau)
