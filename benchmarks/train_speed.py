@@ -53,7 +53,8 @@ def env_rate(steps: int, sigma: float = 0.0) -> float:
 
 def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
     """Steps/s after learning starts, from the loop's own clock (which leaves
-    out evaluations): evaluations every 500 steps on one tilt."""
+    out evaluations, every 500 steps on one tilt, and the logging at episode
+    ends, a few microseconds a step)."""
     import csv
     from pathlib import Path
 
@@ -70,9 +71,13 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
     with tempfile.TemporaryDirectory() as run_dir:
         train(config, run_dir, progress=False)
         with open(Path(run_dir) / "progress.csv") as f:
-            rows = [r for r in csv.DictReader(f) if int(r["step"]) > learning_starts]
-    # Each row's rate covers the 500 steps before it: weight them equally.
-    return 1.0 / (sum(1.0 / float(r["steps_per_s"]) for r in rows) / len(rows))
+            rows = [(int(r["step"]), float(r["steps_per_s"])) for r in csv.DictReader(f)]
+    # Each row's rate covers the steps since the row before it (500; both
+    # step counts are multiples of 500, so none straddles learning_starts).
+    steps_and_times = [(step - before, (step - before) / rate)
+                       for (before, _), (step, rate) in zip(rows, rows[1:])
+                       if before >= learning_starts]
+    return sum(n for n, _ in steps_and_times) / sum(t for _, t in steps_and_times)
 
 
 def sb3_rate(steps: int, learning_starts: int, threads: int | None) -> float:
@@ -106,25 +111,28 @@ def main():
     parser.add_argument("--rounds", type=int, default=5,
                         help="rounds of ours (paper_fast.yaml) against SB3, back to back")
     args = parser.parse_args()
-    if args.steps < 500 or args.learning_starts < 128 or args.rounds < 1:
-        parser.error("needs --steps >= 500, --learning-starts >= 128 (a batch) and --rounds >= 1")
+    if (args.steps < 500 or args.steps % 500 or args.learning_starts < 500
+            or args.learning_starts % 500 or args.rounds < 1):
+        parser.error("--steps and --learning-starts must be positive multiples of 500 (our "
+                     "loop's rate is logged every 500 steps), and --rounds at least 1")
     n, start = args.steps, args.learning_starts
     default_threads = torch.get_num_threads()
     sb3_names = {"SB3 DDPG (1 torch thread)": 1,
                  f"SB3 DDPG ({default_threads} torch threads)": default_threads}
-    rates = {name: [] for name in ("ours (paper_fast.yaml)", *sb3_names)}
+    env_noise = "environment alone (noise 0.2)"
+    rates = {name: [] for name in ("ours (paper_fast.yaml)", *sb3_names, env_noise)}
     ratios = []
     for r in range(args.rounds):
         rates["ours (paper_fast.yaml)"].append(ours_rate(n, start, fast=True))
         for name, threads in sb3_names.items():
             rates[name].append(sb3_rate(n, start, threads))
+        rates[env_noise].append(env_rate(n, 0.2))  # what ours could reach at most
         best_sb3 = max(rates[name][-1] for name in sb3_names)
         ratios.append(rates["ours (paper_fast.yaml)"][-1] / best_sb3)
         print(f"round {r + 1}/{args.rounds}: " + ", ".join(
             f"{name} {rate[-1]:.1f}" for name, rate in rates.items())
             + f"; ratio {ratios[-1]:.2f}", flush=True)
     once = {"environment alone (zero action)": env_rate(n),
-            "environment alone (noise 0.2)": env_rate(n, 0.2),
             "ours (paper.yaml)": ours_rate(n, start)}
     sb3_median = max(np.median(rates[name]) for name in sb3_names)
     print(f"\nBallbotRecovery-v0, {n} timed steps a run, steps/s (median and range "

@@ -152,9 +152,13 @@ def test_numpy_actor_matches_the_torch_actor(layer_norm, obs_clip):
     assert got.dtype == np.float64 and got.shape == (200, 2)
     assert np.abs(want).max() > 0.5  # a test of something
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)  # float32 rounding
-    noise = np.array([0.4, -3.0])
-    np.testing.assert_array_equal(copy_.act_unit(obs[0], noise),
-                                  np.clip(copy_(obs[0]) + noise, -1.0, 1.0))
+    # Acting with a given noise sample, as DDPG.act_unit does (and clipped).
+    agent = make_agent(layer_norm=layer_norm, obs_clip=obs_clip)
+    agent_copy = numpy_actor(agent.actor)
+    for o in np.random.default_rng(2).normal(0.0, 2.0, size=(20, 3)):
+        noise = np.random.default_rng(3).normal(0.0, 2.0, size=2)
+        np.testing.assert_allclose(agent_copy.act_unit(o, noise), agent.act_unit(o, noise),
+                                   rtol=0, atol=1e-6)
     # A copy: training the actor afterwards leaves it alone.
     with torch.no_grad():
         actor.out.bias.add_(1.0)

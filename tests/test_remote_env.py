@@ -88,12 +88,15 @@ def test_the_child_acts_like_the_agent_and_drops_acts_past_an_episode_end():
     high = local.action_space.high.astype(np.float64)
     rng = np.random.default_rng(0)
     try:
-        local.reset(seed=5)
+        obs, _ = local.reset(seed=5)
         remote.reset(seed=5)
+        noises = {}
+
         def act(j):  # step j: a fixed action if j is odd, else the actor + noise
             if j % 2:
                 return None, np.array([0.3]), None
-            return (actor if j == 0 else None), None, rng.normal(0.0, 0.1, 1)
+            noises[j] = rng.normal(0.0, 0.5, 1)
+            return (actor if j == 0 else None), None, noises[j]
 
         remote.act_async(*act(0))  # the actor goes with the first act only
         for i in range(200):  # Pendulum truncates at 200
@@ -101,11 +104,12 @@ def test_the_child_acts_like_the_agent_and_drops_acts_past_an_episode_end():
             unit, got_obs, reward, terminated, truncated, _ = remote.act_wait()
             if i % 2:
                 np.testing.assert_array_equal(unit, [0.3])
-            else:
-                assert unit.shape == (1,) and -1.0 <= unit[0] <= 1.0 and unit[0] != 0.3
+            else:  # the child's actor on the child's observation, plus the noise sent
+                np.testing.assert_array_equal(unit, actor.act_unit(obs, noises[i]))
             want = local.step(scale_action(unit, low, high))  # as the loop steps
             np.testing.assert_array_equal(got_obs, want[0])
             assert (reward, terminated, truncated) == want[1:4]
+            obs = want[0]
         assert truncated  # the act sent ahead of it was dropped by the child
         with pytest.raises(RuntimeError, match="reset first"):
             remote.act_async(None, np.array([0.0]), None)
@@ -115,9 +119,30 @@ def test_the_child_acts_like_the_agent_and_drops_acts_past_an_episode_end():
         np.testing.assert_array_equal(a, b)
         remote.act_async(None, None, np.zeros(1))  # the kept actor acts again
         remote.act_wait()
-        remote.act_async(None, None, np.zeros(1))  # still in flight at get_attr
-        assert remote.get_wrapper_attr("spec").max_episode_steps == 200
+        remote.act_async(None, None, np.zeros(1))  # in flight: no attribute now
+        with pytest.raises(RuntimeError, match="in flight"):
+            remote.get_wrapper_attr("max_speed")
+        remote.act_wait()
+        assert remote.get_wrapper_attr("max_speed") == local.unwrapped.max_speed
+        remote.act_async(None, None, np.zeros(1))  # close() collects what is in flight
     finally:
         remote.close()
         local.close()
     assert remote._process.exitcode == 0
+
+
+def test_an_error_answers_its_own_request_and_the_env_goes_on():
+    remote = SubprocessEnv("Pendulum-v1")
+    try:
+        with pytest.raises(RuntimeError, match="first reset"):
+            remote.act_async(None, np.array([0.0]), None)
+            remote.act_wait()
+        remote.reset(seed=0)
+        remote.act_async(None, None, np.zeros(1))  # no actor yet
+        remote.act_async(None, np.array([0.1]), None)
+        with pytest.raises(RuntimeError, match="needs an actor"):
+            remote.act_wait()
+        unit, *_ = remote.act_wait()  # the next reply is still the next act's
+        np.testing.assert_array_equal(unit, [0.1])
+    finally:
+        remote.close()

@@ -291,3 +291,22 @@ def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
         assert torch.equal(s[key][:50], p[key][:50]), key
         torch.testing.assert_close(p[key][50:60], s[key][50:60], rtol=0, atol=1e-5)
     assert not torch.equal(p["actions"][50:60], p["actions"][40:50])  # the actor's now
+
+
+def test_async_env_uniform_warmup_and_ou_noise_keep_the_sequential_draws(tmp_path):
+    """Uniform warm-up actions (the action space's generator) and OU noise,
+    across Pendulum's 200-step truncation, where the act sent ahead is dropped
+    and its draws taken back: the same transitions as the sequential loop.
+    learning_starts 0: the async loop's first update waits for a transition."""
+    changes = {"ddpg.warmup": "uniform", "ddpg.warmup_steps": 260, "ddpg.learning_starts": 0,
+               "ddpg.noise_type": "ou", "train.eval_every": 1000}
+    train(tiny_config(260, **changes), tmp_path / "s", progress=False)
+    train(tiny_config(260, **changes, **{"train.async_env": True}), tmp_path / "p",
+          progress=False)
+    s = read_checkpoint(tmp_path / "s" / CHECKPOINT)
+    p = read_checkpoint(tmp_path / "p" / CHECKPOINT)
+    for key in ("obs", "actions", "rewards", "next_obs", "terminated"):
+        assert torch.equal(s["buffer"][key], p["buffer"][key]), key
+    assert s["rng"]["action_space"] == p["rng"]["action_space"]
+    assert s["agent"]["noise"]["rng"] == p["agent"]["noise"]["rng"]
+    assert s["agent"]["n_updates"] == p["agent"]["n_updates"] + 1  # one transition behind

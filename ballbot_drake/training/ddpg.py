@@ -184,9 +184,9 @@ class DDPG:
         of the agent's noise process if ``noise`` is True, or the sample given."""
         obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32))
         action = self.actor(obs_t).numpy().astype(np.float64)
-        if noise is True:
-            noise = self.noise()
-        if noise is not False and noise is not None:
+        if isinstance(noise, (bool, np.bool_)):
+            noise = self.noise() if noise else None
+        if noise is not None:
             action = np.clip(action + noise, -1.0, 1.0)
         return action
 

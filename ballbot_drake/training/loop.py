@@ -564,7 +564,7 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     def learn(at_step: int) -> None:
         """Fractional updates per step accumulate as credit (after learning_starts)."""
         nonlocal update_credit, losses
-        if at_step > d.learning_starts:
+        if at_step > d.learning_starts and buffer.size > 0:  # (async_env: one behind)
             update_credit += d.gradient_steps_per_env_step
             while update_credit >= 1.0 - 1e-9:  # 10 x 0.1 is 0.999...: still one
                 losses = agent.update(buffer.sample(d.batch_size, augment))
@@ -618,6 +618,7 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     result = None
     need_reset, obs = True, None
     sent_ahead = False  # async_env: the next step's action is already with the env
+    noise_state = None  # the random states from before the draws for that step
     ep_return, ep_length = 0.0, 0
     stop = _StopRequest()
     try:
@@ -683,6 +684,8 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
             replot()
         save_checkpoint()
     except KeyboardInterrupt:
+        if sent_ahead:  # the step sent ahead is abandoned (a resumed run starts anew)
+            rewind(noise_state)
         save_checkpoint()
         bar.close()
         print(f"interrupted at step {step}: checkpoint saved to {ckpt_path} "

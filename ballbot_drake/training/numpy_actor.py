@@ -3,8 +3,8 @@
 ``train.async_env`` runs the simulation in a child process that computes each
 action itself (``remote_env``).  There, right after a simulation step, with
 the caches cold, torch's forward pass of the 64 x 64 actor took 0.19 ms and
-this one under 0.1 ms, out of about 3 ms a step; and the child needs no
-torch.  ``ddpg.numpy_actor`` makes one from an ``Actor``; they agree to
+this one under 0.1 ms, out of about 3 ms a step (and acting needs no
+torch).  ``ddpg.numpy_actor`` makes one from an ``Actor``; they agree to
 float32 rounding (tests/test_ddpg.py).
 """
 

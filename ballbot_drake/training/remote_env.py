@@ -77,10 +77,13 @@ def _worker(conn, env_id: str, kwargs: dict) -> None:
                 new_actor, unit, noise = payload
                 if new_actor is not None:  # kept even when the act is dropped
                     actor = new_actor
-                if obs is None or (unit is None and actor is None):
-                    conn.send(("error", "act needs a reset first, and an actor or an action"))
+                if obs is None:
+                    conn.send(("error", "act before the first reset"))
                     continue
                 if done:  # sent ahead for a step that will not come: the episode ended
+                    continue
+                if unit is None and actor is None:
+                    conn.send(("error", "act without an action needs an actor first"))
                     continue
                 if unit is None:
                     unit = actor.act_unit(obs, noise)
@@ -144,8 +147,7 @@ class SubprocessEnv:
             self._died()
         if status == "missing":
             raise AttributeError(payload)
-        if status != "ok":
-            self._queued.clear()
+        if status != "ok":  # one reply for one request: the queue stays in step
             raise RuntimeError(f"the environment process failed: {payload}")
         return payload
 
@@ -164,8 +166,13 @@ class SubprocessEnv:
     def _next_reply(self, kind: str):
         if not self._queued or self._queued[0] != kind:
             raise RuntimeError(f"no {kind} in flight (in flight: {self._queued})")
+        try:
+            result = self._receive()  # an interrupt here leaves it queued, for close()
+        except RuntimeError:  # answered by an error (or the child died: queue cleared)
+            if self._queued:
+                self._queued.pop(0)
+            raise
         self._queued.pop(0)
-        result = self._receive()
         done = result[3] or result[4] if kind == "act" else result[2] or result[3]
         if done:  # the child drops the acts sent ahead of this episode's end
             self._queued = [k for k in self._queued if k != "act"]
@@ -178,7 +185,7 @@ class SubprocessEnv:
             self._next_reply(self._queued[0])
 
     def reset(self, *, seed=None, options=None):
-        self._drain()
+        self._drain()  # steps still in flight are abandoned with their episode
         self._send(("reset", (seed, options)))
         result = self._receive()
         self._episode_over = False
@@ -216,7 +223,9 @@ class SubprocessEnv:
     def get_wrapper_attr(self, name: str):
         if name in ("observation_space", "action_space", "spec"):
             return getattr(self, name)
-        self._drain()
+        if self._queued:
+            raise RuntimeError(f"get_wrapper_attr({name!r}) with steps in flight: collect "
+                               "them first (step_wait / act_wait)")
         self._send(("get_attr", name))
         return self._receive()
 
