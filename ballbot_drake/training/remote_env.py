@@ -173,7 +173,8 @@ class SubprocessEnv:
                 self._queued.pop(0)
             raise
         self._queued.pop(0)
-        done = result[3] or result[4] if kind == "act" else result[2] or result[3]
+        first = 1 if kind == "act" else 0  # an act's reply starts with the action taken
+        done = result[first + 2] or result[first + 3]  # terminated or truncated
         if done:  # the child drops the acts sent ahead of this episode's end
             self._queued = [k for k in self._queued if k != "act"]
             self._episode_over = True
