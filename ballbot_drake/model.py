@@ -61,8 +61,17 @@ logging.getLogger("drake").addFilter(_DropHalfSpaceDeformableNote())
 
 
 def plant_config(config: Config) -> MultibodyPlantConfig:
+    # Live output ports: the plant then advances with a discrete update, which
+    # the Simulator applies after the holds' unrestricted updates of the same
+    # instant, so a sample reaches the plant at once (control/sample_hold.py).
+    # With Drake's default sampled ports the plant advances with an
+    # unrestricted update too, simultaneous with the holds': the plant would
+    # read the previous sample, a latency of one plant step.  (Live ports are
+    # also cheaper here: nothing in the loop reads the plant's contact results
+    # or reaction forces, which sampling computes every step.)
     return MultibodyPlantConfig(
         time_step=config.contact.time_step,
+        use_sampled_output_ports=False,
         contact_model="hydroelastic_with_fallback",
         discrete_contact_approximation=config.contact.discrete_contact_approximation,
         sap_near_rigid_threshold=config.contact.sap_near_rigid_threshold,

@@ -102,8 +102,12 @@ def test_time_step_convergence_trajectory(reference_runner, runner):
         n = min(len(ref.time), len(ours.time))
         error = np.degrees(np.hypot(ref.tilt_x[:n] - ours.tilt_x[:n],
                                     ref.tilt_y[:n] - ours.tilt_y[:n]))
-        # Measured: 0.28 deg at most, in the first 0.1 s, while the drives
-        # saturate and the roller-ball contacts (about 40-60 Hz) are resolved
-        # less well at 5 ms than at 1 ms.  0.3 deg is 6 % of the initial tilt
-        # and a seventh of the 2-degree beta step of the recovery maps.
-        assert error.max() < 0.3, error.max()
+        # Measured: 0.42 deg at most (alpha 0, t = 0.09 s), in the first
+        # 0.1 s, while the drives saturate and the roller-ball contacts
+        # (about 40-60 Hz) are resolved less well at 5 ms than at 1 ms (the
+        # 1 ms run itself differs from 0.5 ms by 0.18 deg there); 0.17 deg at
+        # most after 0.2 s.  (0.28 deg before the holds' one-step latency was
+        # fixed: the delay had hidden part of the gap.)  0.5 deg is a tenth
+        # of the initial tilt and half the report map's 1-degree beta step.
+        assert error.max() < 0.5, error.max()
+        assert error[ours.time[:n] > 0.2].max() < 0.2, error[ours.time[:n] > 0.2].max()

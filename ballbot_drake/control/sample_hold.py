@@ -8,6 +8,12 @@ loop would change with the plant's time step.  This hold samples with an
 updates of the same instant: the plant sees the sample taken at t_k from
 t_k on, whatever its time step (a zero-latency controller, as the planar
 design model assumes).
+
+This needs a plant that advances with a *discrete* update, i.e. one with
+live output ports (``model.plant_config``): with Drake's default sampled
+output ports the plant advances with an unrestricted update as well, the
+two are applied together, and the plant reads the previous sample
+(``tests/test_holds.py``).
 """
 
 import numpy as np

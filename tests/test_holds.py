@@ -1,0 +1,69 @@
+"""The holds' samples reach the plant at the instant they are taken.
+
+SampleAndHold (and PolicySystem) sample with an unrestricted update so that a
+discrete plant stepping at the same instant uses the new sample.  That holds
+only if the plant itself advances with a discrete update, which Drake's
+default (sampled output ports) does not: its plant then steps with an
+unrestricted update too, simultaneous with the holds', and reads the previous
+sample, one plant step of latency.
+"""
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant
+from pydrake.multibody.tree import PrismaticJoint, SpatialInertia, UnitInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from ballbot_drake.control.sample_hold import SampleAndHold
+from ballbot_drake.diagram import build_diagram
+from ballbot_drake.model import plant_config
+from ballbot_drake.recovery import apply_initial_tilt, settled_state
+
+
+def test_a_sample_acts_from_the_step_it_is_taken(config):
+    """A unit mass on a slider pushed by a held force of 1 N (the hold starts
+    at 0): with our plant configuration the first step already moves it."""
+    h = config.contact.time_step
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(plant_config(config), builder)
+    mass = plant.AddRigidBody("mass", SpatialInertia(1.0, np.zeros(3), UnitInertia(1, 1, 1)))
+    joint = plant.AddJoint(PrismaticJoint("x", plant.world_frame(), mass.body_frame(),
+                                          [1.0, 0.0, 0.0]))
+    plant.AddJointActuator("push", joint)
+    plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+    plant.Finalize()
+    hold = builder.AddSystem(SampleAndHold(2 * h, 1))
+    force = builder.AddSystem(ConstantVectorSource([1.0]))
+    builder.Connect(force.get_output_port(), hold.get_input_port())
+    builder.Connect(hold.get_output_port(), plant.get_actuation_input_port())
+    simulator = Simulator(builder.Build())
+    plant_context = plant.GetMyContextFromRoot(simulator.get_context())
+    speeds = []
+    for k in (1, 2, 3):
+        simulator.AdvanceTo(k * h)
+        speeds.append(plant.GetVelocities(plant_context)[0])
+    # 1 N on 1 kg from t = 0: v = t (one step late it would be [0, h, 2h]).
+    np.testing.assert_allclose(speeds, [h, 2 * h, 3 * h], rtol=1e-12)
+
+
+def test_the_residual_reaches_the_robot_in_the_first_plant_step(config):
+    """The full compound diagram: a residual fixed at t = 0 already changes the
+    state after the first plant step (not only from the second on)."""
+    h = config.contact.time_step
+
+    def wheel_speeds_after_one_step(residual):
+        diagram = build_diagram(config, "compound")
+        plant = diagram.GetSubsystemByName("plant")
+        simulator = Simulator(diagram)
+        context = simulator.get_mutable_context()
+        apply_initial_tilt(plant, plant.GetMyMutableContextFromRoot(context),
+                           settled_state(config), 0.0, 0.0)
+        diagram.GetInputPort("residual").FixValue(context, residual)
+        simulator.Initialize()
+        simulator.AdvanceTo(h)
+        return plant.GetVelocities(plant.GetMyContextFromRoot(context))
+
+    at_rest = wheel_speeds_after_one_step(np.zeros(2))
+    pushed = wheel_speeds_after_one_step(np.array([5.0, 0.0]))
+    assert np.abs(pushed - at_rest).max() > 1e-3
