@@ -37,3 +37,10 @@ def test_map_saved_policy(tmp_path, random_policy):
                       str(tmp_path / "map"), "--alpha-step", "180", "--beta-max", "8",
                       "--beta-step", "8", "--duration", "1", "--workers", "1")
     assert "compound" in out and (tmp_path / "map" / "comparison.png").is_file()
+
+
+def test_time_step_1ms_config_loads():
+    from ballbot_drake.params import load_config
+
+    config = load_config(ROOT / "examples" / "time_step_1ms.yaml")
+    assert config.contact.time_step == 0.001  # load_config checks the rest
