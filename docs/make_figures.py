@@ -2,7 +2,7 @@
 
     ballbot compare --alpha-step 15 --beta-max 20 --beta-step 1 --out cmp/
     python docs/make_figures.py --compare cmp/ --alpha 210 --beta 14 \
-        [--learning-curve runs/NAME/learning_curve.png]
+        [--learning-curve runs/NAME/learning_curve.png] [--config FILE]
 
 Copies the comparison (figure and JSON) and both maps, runs the LQR and the
 shipped compound controller from (alpha, beta) for the paper's time figures
@@ -45,6 +45,8 @@ def main() -> None:
     parser.add_argument("--beta", type=float, required=True, help="tilt, deg")
     parser.add_argument("--learning-curve", type=Path,
                         help="learning_curve.png of the shipped policy's training run")
+    parser.add_argument("--config", type=Path,
+                        help="the YAML the comparison was made with, if any")
     args = parser.parse_args()
     if not (args.compare / "comparison.json").is_file():
         parser.error(f"{args.compare} holds no comparison.json (run `ballbot compare`)")
@@ -64,16 +66,16 @@ def main() -> None:
     if args.learning_curve is not None:
         shutil.copy(args.learning_curve, FIGURES / "learning_curve_compound_ddpg.png")
 
-    config = load_config()
+    config = load_config(args.config) if args.config else load_config()
     tag = f"{args.alpha:g}_{args.beta:g}".replace(".", "p")
-    results = {}
+    results, pages = {}, {}
     for name, policy in (("lqr", None), ("compound", load_policy(DEFAULT_POLICY))):
-        results[name], html = replay_html(config, name, args.alpha, args.beta,
-                                          config.episode.duration, policy)
+        results[name], pages[name] = replay_html(config, name, args.alpha, args.beta,
+                                                 config.episode.duration, policy)
         print(f"{name}: {results[name].summary()}")
     plot_time_figures([results["lqr"], results["compound"]],
                       FIGURES / f"time_figures_{tag}.png", horizon=1.25)
-    screenshot(html, FIGURES / f"replay_compound_{tag}.png")
+    screenshot(pages["compound"], FIGURES / f"replay_compound_{tag}.png")
     print(f"wrote {FIGURES}")
 
 

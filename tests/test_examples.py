@@ -44,3 +44,10 @@ def test_time_step_1ms_config_loads():
 
     config = load_config(ROOT / "examples" / "time_step_1ms.yaml")
     assert config.contact.time_step == 0.001  # load_config checks the rest
+
+
+def test_make_figures_refuses_a_folder_without_a_comparison(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "docs" / "make_figures.py"),
+                           "--compare", str(tmp_path), "--alpha", "210", "--beta", "14"],
+                          capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert proc.returncode == 2 and "no comparison.json" in proc.stderr

@@ -47,23 +47,39 @@ def test_a_sample_acts_from_the_step_it_is_taken(config):
     np.testing.assert_allclose(speeds, [h, 2 * h, 3 * h], rtol=1e-12)
 
 
+def _velocities_after_one_step(config, controller, residual=None, policy=None):
+    """All plant velocities after the first plant step from the settled robot."""
+    diagram = build_diagram(config, controller, policy=policy)
+    plant = diagram.GetSubsystemByName("plant")
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    apply_initial_tilt(plant, plant.GetMyMutableContextFromRoot(context),
+                       settled_state(config), 0.0, 0.0)
+    if residual is not None:
+        diagram.GetInputPort("residual").FixValue(context, residual)
+    simulator.Initialize()
+    simulator.AdvanceTo(config.contact.time_step)
+    return plant.GetVelocities(plant.GetMyContextFromRoot(context))
+
+
 def test_the_residual_reaches_the_robot_in_the_first_plant_step(config):
     """The full compound diagram: a residual fixed at t = 0 already changes the
     state after the first plant step (not only from the second on)."""
-    h = config.contact.time_step
-
-    def wheel_speeds_after_one_step(residual):
-        diagram = build_diagram(config, "compound")
-        plant = diagram.GetSubsystemByName("plant")
-        simulator = Simulator(diagram)
-        context = simulator.get_mutable_context()
-        apply_initial_tilt(plant, plant.GetMyMutableContextFromRoot(context),
-                           settled_state(config), 0.0, 0.0)
-        diagram.GetInputPort("residual").FixValue(context, residual)
-        simulator.Initialize()
-        simulator.AdvanceTo(h)
-        return plant.GetVelocities(plant.GetMyContextFromRoot(context))
-
-    at_rest = wheel_speeds_after_one_step(np.zeros(2))
-    pushed = wheel_speeds_after_one_step(np.array([5.0, 0.0]))
+    at_rest = _velocities_after_one_step(config, "compound", residual=np.zeros(2))
+    pushed = _velocities_after_one_step(config, "compound", residual=np.array([5.0, 0.0]))
     assert np.abs(pushed - at_rest).max() > 1e-3
+
+
+def test_the_policy_acts_in_the_first_plant_step(config, tmp_path, random_policy):
+    """PolicySystem samples like the holds: with a policy whose output is far
+    from zero, the first plant step already differs from the LQR alone."""
+    import gymnasium as gym
+
+    import ballbot_drake.gym_env  # noqa: F401
+
+    env = gym.make("BallbotRecovery-v0")
+    policy = random_policy(tmp_path / "p.pt", env, scale=1.0)
+    env.close()
+    lqr = _velocities_after_one_step(config, "lqr")
+    compound = _velocities_after_one_step(config, "compound", policy=policy)
+    assert np.abs(compound - lqr).max() > 1e-3

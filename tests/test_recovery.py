@@ -82,9 +82,10 @@ def reference_runner(runner):
 def test_time_step_convergence_outcomes(reference_runner, runner):
     """Outcomes on a coarse grid agree with a 1 ms reference.
 
-    The grid spans tilts well inside and well beyond the recovery edge (8 to
-    12 degrees here); at the edge itself outcomes flip between symmetric
-    directions even at 1 ms (README, "Time step").
+    The grid spans tilts inside and well beyond the recovery edge (8 to 12
+    degrees at 1 ms, 12 at 5 ms); at the edge itself the 5 ms step is not
+    converged and recovers up to two 2-degree cells further (README, "Time
+    step and speed").
     """
     default = runner("lqr")
     for alpha in (0.0, 30.0, 90.0):

@@ -8,6 +8,7 @@ import pytest
 
 from ballbot_drake.paths import DEFAULT_POLICY, TRAINING_DIR
 from ballbot_drake.policy import load_policy
+from ballbot_drake.sweep import file_sha256
 from ballbot_drake.training.config import load_training_config
 
 META = DEFAULT_POLICY.with_suffix(".json")
@@ -33,6 +34,8 @@ def test_metadata_is_complete(meta):
         assert meta[name]["recovered_fraction"] == pytest.approx(
             meta[name]["recovered_cells"] / cells)
     assert meta["only_compound"] == len(meta["only_compound_cells"]) > 0
+    # The maps were made with this very policy file.
+    assert meta["compound"]["policy_sha256"] == file_sha256(DEFAULT_POLICY)
     assert meta["compound"]["recovered_cells"] - meta["lqr"]["recovered_cells"] == (
         meta["only_compound"] - meta["only_lqr"])
 
