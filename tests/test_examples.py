@@ -39,11 +39,13 @@ def test_map_saved_policy(tmp_path, random_policy):
     assert "compound" in out and (tmp_path / "map" / "comparison.png").is_file()
 
 
-def test_time_step_1ms_config_loads():
+@pytest.mark.parametrize("name, step", [("time_step_1ms.yaml", 0.001),
+                                        ("time_step_0p5ms.yaml", 0.0005)])
+def test_time_step_configs_load(name, step):
     from ballbot_drake.params import load_config
 
-    config = load_config(ROOT / "examples" / "time_step_1ms.yaml")
-    assert config.contact.time_step == 0.001  # load_config checks the rest
+    config = load_config(ROOT / "examples" / name)
+    assert config.contact.time_step == step  # load_config checks the rest
 
 
 def test_make_figures_refuses_a_folder_without_a_comparison(tmp_path):
