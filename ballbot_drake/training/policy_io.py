@@ -31,6 +31,7 @@ import numpy as np
 import torch
 
 from ballbot_drake.training.ddpg import DDPG, Actor
+from ballbot_drake.training.numpy_actor import scale_action
 
 FORMAT = "ballbot-drake-policy"
 VERSION = 1
@@ -64,7 +65,7 @@ class Policy:
         obs = np.asarray(obs, dtype=np.float32)
         self.check_observation_size(obs.shape[-1] if obs.ndim else 1)
         unit = self.actor(torch.from_numpy(obs)).numpy().astype(np.float64)
-        return self.action_low + 0.5 * (unit + 1.0) * (self.action_high - self.action_low)
+        return scale_action(unit, self.action_low, self.action_high)
 
     @staticmethod
     def is_finite(action: np.ndarray) -> bool:
