@@ -21,6 +21,7 @@ median over rounds is the figure.  Target (issue): ours at least 1.5x SB3's.
 """
 
 import argparse
+import os
 import tempfile
 import time
 
@@ -64,7 +65,8 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
         "ddpg.learning_starts": learning_starts, "ddpg.warmup_steps": learning_starts,
         "ddpg.critic_burn_in_steps": 0, "train.total_steps": learning_starts + steps,
         "train.eval_every": 500, "train.checkpoint_every": 10**9, "train.seed": 0,
-        "ddpg.fused_adam": fast, "train.async_env": fast,
+        "ddpg.fused_adam": fast, "ddpg.explicit_backward": fast,
+        "train.async_env": fast, "train.pin_cpus": fast,
     }
     config = load_training_config(Path(__file__).parents[1] / "training/configs/paper.yaml",
                                   overrides)
@@ -80,7 +82,20 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
     return sum(n for n, _ in steps_and_times) / sum(t for _, t in steps_and_times)
 
 
-def sb3_rate(steps: int, learning_starts: int, threads: int | None) -> float:
+def sb3_rate(steps: int, learning_starts: int, threads: int | None,
+             pin: bool = False) -> float:
+    """``pin``: the process kept to one CPU for the run, as ours pins its loop."""
+    affinity = os.sched_getaffinity(0) if pin else None
+    if pin:
+        os.sched_setaffinity(0, {max(affinity)})
+    try:
+        return _sb3_rate(steps, learning_starts, threads)
+    finally:
+        if pin:
+            os.sched_setaffinity(0, affinity)
+
+
+def _sb3_rate(steps: int, learning_starts: int, threads: int | None) -> float:
     from stable_baselines3 import DDPG
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
@@ -104,6 +119,44 @@ def sb3_rate(steps: int, learning_starts: int, threads: int | None) -> float:
     return steps / (time.perf_counter() - model._bench_t0)
 
 
+def update_ms(layer_norm: bool, repeats: int = 30, per_repeat: int = 20) -> dict:
+    """Milliseconds per DDPG update (one torch thread), autograd and the
+    written-out backward pass, timed in alternation on the same minibatches."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _update_ms(layer_norm, repeats, per_repeat)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _update_ms(layer_norm: bool, repeats: int, per_repeat: int) -> dict:
+    from ballbot_drake.training.config import DDPGConfig
+    from ballbot_drake.training.ddpg import DDPG
+    from ballbot_drake.training.replay import ReplayBuffer
+
+    rng = np.random.default_rng(0)
+    buffer = ReplayBuffer(10_000, 7, 2, np.random.default_rng(0))
+    for _ in range(5000):
+        buffer.add(rng.normal(size=7), rng.uniform(-1, 1, 2), rng.normal(),
+                   rng.normal(size=7), False)
+    variants = {"autograd, Adam": {}, "autograd, fused Adam": {"fused_adam": True},
+                "explicit backward, fused Adam": {"fused_adam": True,
+                                                  "explicit_backward": True}}
+    agents = {name: DDPG(7, 2, -np.ones(2), np.ones(2), DDPGConfig(
+        layer_norm=layer_norm, critic_action_layer=1 if layer_norm else 0, **options))
+        for name, options in variants.items()}
+    times = {name: [] for name in agents}
+    for _ in range(repeats):
+        batches = [buffer.sample(128) for _ in range(per_repeat)]
+        for name, agent in agents.items():
+            start = time.perf_counter()
+            for batch in batches:
+                agent.update(batch)
+            times[name].append((time.perf_counter() - start) / per_repeat * 1e3)
+    return {name: float(np.median(t)) for name, t in times.items()}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="timed steps per run")
@@ -116,16 +169,22 @@ def main():
         parser.error("--steps and --learning-starts must be positive multiples of 500 (our "
                      "loop's rate is logged every 500 steps), and --rounds at least 1")
     n, start = args.steps, args.learning_starts
+    for layer_norm, label in ((False, "as timed below (no layer norm)"),
+                              (True, "paper.yaml's networks (layer norm)")):
+        print(f"one update, {label}, ms: " + ", ".join(
+            f"{name} {ms:.2f}" for name, ms in update_ms(layer_norm).items()), flush=True)
     default_threads = torch.get_num_threads()
-    sb3_names = {"SB3 DDPG (1 torch thread)": 1,
-                 f"SB3 DDPG ({default_threads} torch threads)": default_threads}
+    sb3_names = {"SB3 DDPG (1 torch thread)": (1, False),
+                 f"SB3 DDPG ({default_threads} torch threads)": (default_threads, False)}
+    if hasattr(os, "sched_setaffinity"):
+        sb3_names["SB3 DDPG (1 thread, one CPU)"] = (1, True)
     env_noise = "environment alone (noise 0.2)"
     rates = {name: [] for name in ("ours (paper_fast.yaml)", *sb3_names, env_noise)}
     ratios = []
     for r in range(args.rounds):
         rates["ours (paper_fast.yaml)"].append(ours_rate(n, start, fast=True))
-        for name, threads in sb3_names.items():
-            rates[name].append(sb3_rate(n, start, threads))
+        for name, (threads, pin) in sb3_names.items():
+            rates[name].append(sb3_rate(n, start, threads, pin))
         rates[env_noise].append(env_rate(n, 0.2))  # what ours could reach at most
         best_sb3 = max(rates[name][-1] for name in sb3_names)
         ratios.append(rates["ours (paper_fast.yaml)"][-1] / best_sb3)

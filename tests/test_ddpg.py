@@ -253,6 +253,58 @@ def test_agent_state_dict_restores_everything():
     np.testing.assert_array_equal(a.act(np.ones(3), noise=True), b.act(np.ones(3), noise=True))
 
 
+@pytest.mark.parametrize("layer_norm,action_layer,critic_l2,obs_clip,fused", [
+    (True, 1, 1e-5, 5.0, True),  # paper.yaml's networks
+    (False, 0, 1e-5, 5.0, True),  # SB3's layout (benchmarks/train_speed.py)
+    (True, 0, 0.0, None, False),
+    (False, 1, 1e-3, 0.5, False),  # a tight clip: some observations clipped
+])
+def test_explicit_backward_gives_autograds_updates(layer_norm, action_layer, critic_l2,
+                                                   obs_clip, fused):
+    """ddpg.explicit_backward: the same parameters, optimiser states and losses as
+    autograd, through the critic burn-in and after a checkpoint round trip."""
+    options = dict(layer_norm=layer_norm, critic_action_layer=action_layer,
+                   critic_l2=critic_l2, obs_clip=obs_clip, fused_adam=fused,
+                   critic_burn_in_steps=2)
+    auto = make_agent(**options)
+    explicit = make_agent(**options, explicit_backward=True)
+    buffer = ReplayBuffer(64, 3, 2, np.random.default_rng(0))
+    fill(buffer, 40)
+
+    def same(a, b):
+        for net in ("actor", "critic", "actor_target", "critic_target"):
+            sa, sb = getattr(a, net).state_dict(), getattr(b, net).state_dict()
+            for key in sa:
+                torch.testing.assert_close(sb[key], sa[key], rtol=1e-5, atol=1e-7,
+                                           msg=f"{net}.{key}")
+        for opt in ("actor_optimizer", "critic_optimizer"):
+            sa, sb = getattr(a, opt).state_dict(), getattr(b, opt).state_dict()
+            for i, state in sa["state"].items():
+                for key, value in state.items():
+                    torch.testing.assert_close(sb["state"][i][key], value, rtol=1e-5,
+                                               atol=1e-7, msg=f"{opt} {i} {key}")
+
+    def update_both(a, b, n):
+        for _ in range(n):
+            batch = buffer.sample(8)
+            la, lb = a.update(batch), b.update(batch)
+            assert la.keys() == lb.keys()
+            for key in la:
+                assert la[key] == pytest.approx(lb[key], rel=1e-5, abs=1e-7, nan_ok=True)
+
+    update_both(auto, explicit, 6)
+    assert explicit.actor_version == auto.actor_version == 4
+    same(auto, explicit)
+    # A checkpoint replaces the optimisers' state tensors: the explicit update
+    # must use the new ones.
+    resumed = make_agent(seed=5, **options, explicit_backward=True)
+    for _ in range(3):  # its own optimiser state first
+        resumed.update(buffer.sample(8))
+    resumed.load_state_dict(copy.deepcopy(auto.state_dict()))
+    update_both(auto, resumed, 3)
+    same(auto, resumed)
+
+
 # ---- configuration ---------------------------------------------------------
 
 

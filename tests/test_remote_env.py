@@ -45,6 +45,20 @@ def test_same_results_as_the_env_in_process():
     remote.close()  # a second close is harmless
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs CPU affinity and two CPUs")
+def test_the_child_keeps_to_its_cpu():
+    cpu = max(os.sched_getaffinity(0))
+    env = SubprocessEnv("Pendulum-v1", cpu=cpu)
+    try:
+        env.reset(seed=0)  # the child has started and pinned itself
+        assert os.sched_getaffinity(env._process.pid) == {cpu}
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="CPU 100000 is not among"):
+        SubprocessEnv("Pendulum-v1", cpu=100_000)
+
+
 def test_a_failing_env_is_reported():
     with pytest.raises(RuntimeError, match="environment process failed"):
         SubprocessEnv("Pendulum-v1", no_such_kwarg=1)

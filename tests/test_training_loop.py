@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import shutil
 import sys
 import types
@@ -267,14 +268,20 @@ def test_short_ballbot_run_checkpoints_and_resumes_exactly(tmp_path):
 
 
 def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
-    """train.async_env: the env steps in its own process while the agent learns."""
+    """train.async_env: the env steps in its own process while the agent learns
+    (here with paper_fast.yaml's other speed options too)."""
     def cfg(n):
         config = ballbot_config(n)
         config.train.async_env = True
+        config.train.pin_cpus = True
         config.ddpg.fused_adam = True
+        config.ddpg.explicit_backward = True
         return config
 
+    affinity = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
     train(cfg(100), tmp_path / "a", progress=False)
+    if affinity is not None:  # pin_cpus gives the loop's CPUs back at the end
+        assert os.sched_getaffinity(0) == affinity
     train(cfg(102), tmp_path / "a", resume=True, progress=False)
     train(cfg(102), tmp_path / "b", progress=False)
     assert_same_checkpoint(tmp_path / "a" / CHECKPOINT, tmp_path / "b" / CHECKPOINT)

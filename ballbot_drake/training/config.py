@@ -83,6 +83,11 @@ class DDPGConfig:
     # faster steps on these small networks); rounding differs in the last
     # bits, so runs are not bit-for-bit those of the default Adam.
     fused_adam: bool = False
+    # The update's gradients by a written-out backward pass instead of
+    # autograd (training/explicit_backward.py): the same update, about 2x
+    # cheaper on these small networks; equal to autograd's to float32
+    # rounding, so runs are not bit-for-bit those of autograd.
+    explicit_backward: bool = False
 
 
 @dataclass
@@ -101,6 +106,11 @@ class TrainConfig:
     # then sample without the newest transition; see training/remote_env.py).
     # Worth it when the env step is slow.
     async_env: bool = False
+    # With async_env on Linux, with two or more CPUs allowed: the loop keeps to
+    # the first of them and the env's process to the last, so the two never
+    # share a CPU or migrate (benchmarks/train_speed.py measures it).  Ignored
+    # otherwise.
+    pin_cpus: bool = False
 
 
 @dataclass

@@ -35,6 +35,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ballbot_drake.training.config import DDPGConfig
+from ballbot_drake.training.explicit_backward import ExplicitUpdate
 from ballbot_drake.training.noise import make_noise
 from ballbot_drake.training.numpy_actor import NumpyActor, scale_action
 from ballbot_drake.training.replay import Batch
@@ -166,6 +167,7 @@ class DDPG:
             (list(self.actor_target.parameters()), list(self.actor.parameters())),
             (list(self.critic_target.parameters()), list(self.critic.parameters())),
         ]
+        self._explicit = ExplicitUpdate(self) if c.explicit_backward else None
 
     # ---- actions ---------------------------------------------------------
 
@@ -199,6 +201,8 @@ class DDPG:
     def update(self, batch: Batch) -> dict:
         """One gradient step of the critic, then (after burn-in) of the actor."""
         c = self.config
+        if self._explicit is not None:  # the same update, gradients without autograd
+            return self._explicit(batch)
         with torch.no_grad():
             next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs))
             target_q = batch.rewards + c.gamma * (1.0 - batch.terminated) * next_q
@@ -224,9 +228,12 @@ class DDPG:
             self.actor_optimizer.step()
             self.actor_version += 1
             actor_loss = loss.item()
+        return self.finish_update(td_loss, l2, actor_loss, q)
 
+    def finish_update(self, td_loss, l2, actor_loss: float, q) -> dict:
+        """After the gradient steps: the soft updates, and the losses."""
         for target, source in self._pairs:
-            soft_update(target, source, c.tau)
+            soft_update(target, source, self.config.tau)
         self.n_updates += 1
         return {"critic_loss": td_loss.item(), "critic_l2": l2.item(),
                 "actor_loss": actor_loss, "q_mean": q.mean().item()}

@@ -51,6 +51,7 @@ import dataclasses
 import io
 import json
 import math
+import os
 import random
 import shutil
 import signal
@@ -73,7 +74,7 @@ from ballbot_drake.training.config import (
 )
 from ballbot_drake.training.ddpg import DDPG, numpy_actor
 from ballbot_drake.training.policy_io import atomic_torch_save, atomic_write, save_policy
-from ballbot_drake.training.remote_env import SubprocessEnv
+from ballbot_drake.training.remote_env import SubprocessEnv, allowed_cpus
 from ballbot_drake.training.replay import ReplayBuffer
 from ballbot_drake.typed_yaml import short_error
 
@@ -90,12 +91,13 @@ class TrainingError(Exception):
 # Environments
 
 
-def make_env(env_id: str, env_config: str = "", remote: bool = False) -> gym.Env:
+def make_env(env_id: str, env_config: str = "", remote: bool = False,
+             cpu: int | None = None) -> gym.Env:
     """gymnasium.make(env_id), with a clear TrainingError for what DDPG cannot use.
 
     ``env_config``: a project parameter file for the Ballbot envs ("" = defaults).
     ``remote``: build it in a child process (``SubprocessEnv``, for
-    ``train.async_env``).
+    ``train.async_env``), kept on CPU ``cpu`` if given.
     """
     kwargs = {}
     if env_config:
@@ -114,7 +116,7 @@ def make_env(env_id: str, env_config: str = "", remote: bool = False) -> gym.Env
             gym.spec(env_id)  # an unknown id fails here, before a process starts
             if env_config:
                 load_config(env_config)
-            env = SubprocessEnv(env_id, **kwargs)
+            env = SubprocessEnv(env_id, cpu=cpu, **kwargs)
         else:
             env = gym.make(env_id, **kwargs)
     except ConfigError as err:
@@ -461,7 +463,11 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
                             "continue it or --force to overwrite it")
 
     # 1. Environments: one to train in, one to evaluate in.
-    env = make_env(config.env_id, config.env_config, remote=t.async_env)
+    # train.pin_cpus: the env's process on the last allowed CPU, the loop on
+    # the first (set at the loop's start, undone at its end).
+    cpus = sorted(allowed_cpus()) if t.async_env and t.pin_cpus else []
+    env_cpu, loop_cpu = (cpus[-1], cpus[0]) if len(cpus) >= 2 else (None, None)
+    env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu)
     eval_env = make_env(config.env_id, config.env_config)
     obs_dim = env.observation_space.shape[0]
     act_dim = env.action_space.shape[0]
@@ -621,8 +627,11 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     noise_state = None  # the random states from before the draws for that step
     ep_return, ep_length = 0.0, 0
     stop = _StopRequest()
+    loop_affinity = os.sched_getaffinity(0) if loop_cpu is not None else None
     try:
         stop.install()
+        if loop_cpu is not None:
+            os.sched_setaffinity(0, {loop_cpu})
         if step == 0:  # the untrained actor: for a residual env, the base controller
             result = run_evaluation()
         # 4. The loop over environment steps.
@@ -693,6 +702,8 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
         raise
     finally:
         stop.restore()
+        if loop_affinity is not None:
+            os.sched_setaffinity(0, loop_affinity)
         bar.close()
         tensorboard.close()
         env.close()

@@ -28,6 +28,7 @@ place of the pipe was tried before that and measured no faster.
 """
 
 import multiprocessing as mp
+import os
 import pickle
 import time
 import traceback
@@ -52,10 +53,12 @@ def _wait(conn) -> None:
             return
 
 
-def _worker(conn, env_id: str, kwargs: dict) -> None:
+def _worker(conn, env_id: str, kwargs: dict, cpu: int | None = None) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})  # the parent checked that it may
     try:
         if env_id.startswith("Ballbot"):
             import ballbot_drake.gym_env  # noqa: F401  (registers the Ballbot envs)
@@ -124,10 +127,13 @@ def _worker(conn, env_id: str, kwargs: dict) -> None:
 class SubprocessEnv:
     """The subset of gym.Env the training loop uses, in a child process."""
 
-    def __init__(self, env_id: str, **kwargs):
+    def __init__(self, env_id: str, cpu: int | None = None, **kwargs):
+        """``cpu``: keep the child on this CPU (one of ``os.sched_getaffinity(0)``)."""
+        if cpu is not None and cpu not in allowed_cpus():
+            raise ValueError(f"CPU {cpu} is not among this process's {sorted(allowed_cpus())}")
         context = mp.get_context("spawn")  # Drake and torch dislike fork()
         self._conn, child = context.Pipe()
-        self._process = context.Process(target=_worker, args=(child, env_id, kwargs),
+        self._process = context.Process(target=_worker, args=(child, env_id, kwargs, cpu),
                                         daemon=True)
         self._process.start()
         child.close()
@@ -242,6 +248,13 @@ class SubprocessEnv:
             pass
         self._process.join(timeout=10)  # it exits after replying to "close"
         self._finalizer()
+
+
+def allowed_cpus() -> set[int]:
+    """The CPUs this process may run on (empty where the OS cannot say or pin)."""
+    if not hasattr(os, "sched_getaffinity"):  # macOS, Windows
+        return set()
+    return set(os.sched_getaffinity(0))
 
 
 def _stop_child(process, conn) -> None:

@@ -1,6 +1,6 @@
-# paper.yaml with the two speed options on (same algorithm; see README,
-# "Benchmarks"): fused Adam and the env stepped in its own process while the
-# agent learns.  Runs are not bit-for-bit those of paper.yaml.
+# paper.yaml with the speed options on (same algorithm; see README,
+# "Benchmarks"): fused Adam, the update's backward pass written out, and the
+# env stepped in its own process, on a CPU of its own, while the agent learns.  Runs are not bit-for-bit those of paper.yaml.
 #
 # DDPG as the paper trained it (Zhou et al., Table I and Algorithm 1), as a residual on
 # top of the LQR in BallbotRecovery-v0.
@@ -39,6 +39,8 @@ ddpg:
   warmup_steps: 5000              # [ours] 20 warm-up episodes of 250 steps (5 s at 50 Hz)
   learning_starts: 1000           # [ours] four episodes in the buffer before updating
   fused_adam: true                # [ours] speed: torch's single-kernel Adam
+  explicit_backward: true         # [ours] speed: the update's backward pass written out,
+                                  #   no autograd graph (the same gradients)
   critic_burn_in_steps: 2000      # [ours] the critic learns the LQR's value first, so the
                                   #   first actor gradients are not from a random critic
 train:
@@ -49,4 +51,6 @@ train:
   checkpoint_every: 10000         # [ours]
   seed: 0                         # [ours]
   async_env: true                 # [ours] speed: simulate while learning
+  pin_cpus: true                  # [ours] speed: the loop and the env's process on CPUs of
+                                  #   their own (Linux, 2+ CPUs; ignored otherwise)
   torch_threads: 1                # [ours] tiny networks; the simulation dominates
