@@ -3,20 +3,24 @@
     python benchmarks/train_speed.py [--steps 3000] [--rounds 5]
 
 Prints, in one run on this machine:
+  - one DDPG update's time, with autograd and with the written-out backward
+    pass (``ddpg.explicit_backward``), for these networks and paper.yaml's;
   - the environment's own step rate (no learning), at zero action and with
     the training's exploration noise (sigma 0.2), a ceiling for training;
   - our DDPG's training throughput, environment steps per second with its
     updates (the paper's hyperparameters: 64x64 networks, batch 128, 0.5
     gradient steps per environment step, after ``learning_starts``), as
     paper.yaml runs it and with paper_fast.yaml's speed options (fused Adam,
-    the env stepped in its own process while the agent learns);
+    the explicit backward pass, the env stepped in its own process on a CPU
+    of its own while the agent learns);
   - SB3's DDPG with the same hyperparameters (its MlpPolicy has no layer
     norm, so ours runs without it here too; the action joins the critic at
-    its input, as in SB3), with torch's default threads and with one.
+    its input, as in SB3), with one torch thread, with torch's default
+    threads, and with one thread kept to one CPU (as ours keeps its loop).
 Throughput is measured over the steps after learning starts, so updates are
 included.  The machine's speed drifts by tens of percent over minutes, so
 ours (paper_fast.yaml) and SB3 run back to back in rounds; each round's
-ratio takes the better of SB3's two runs in it (which favours SB3), and the
+ratio takes the best of SB3's runs in it (which favours SB3), and the
 median over rounds is the figure.  Target (issue): ours at least 1.5x SB3's.
 """
 

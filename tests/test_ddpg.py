@@ -1,6 +1,7 @@
 """The DDPG agent's pieces: buffer, noise, networks, soft update, L2, config, policy file."""
 
 import copy
+import math
 from pathlib import Path
 
 import numpy as np
@@ -262,7 +263,8 @@ def test_agent_state_dict_restores_everything():
 def test_explicit_backward_gives_autograds_updates(layer_norm, action_layer, critic_l2,
                                                    obs_clip, fused):
     """ddpg.explicit_backward: the same parameters, optimiser states and losses as
-    autograd, through the critic burn-in and after a checkpoint round trip."""
+    autograd, through the critic burn-in and after a checkpoint round trip.  Bit
+    for bit: both run the same kernels on the same numbers in the same order."""
     options = dict(layer_norm=layer_norm, critic_action_layer=action_layer,
                    critic_l2=critic_l2, obs_clip=obs_clip, fused_adam=fused,
                    critic_burn_in_steps=2)
@@ -275,14 +277,14 @@ def test_explicit_backward_gives_autograds_updates(layer_norm, action_layer, cri
         for net in ("actor", "critic", "actor_target", "critic_target"):
             sa, sb = getattr(a, net).state_dict(), getattr(b, net).state_dict()
             for key in sa:
-                torch.testing.assert_close(sb[key], sa[key], rtol=1e-5, atol=1e-7,
+                torch.testing.assert_close(sb[key], sa[key], rtol=0, atol=0,
                                            msg=f"{net}.{key}")
         for opt in ("actor_optimizer", "critic_optimizer"):
             sa, sb = getattr(a, opt).state_dict(), getattr(b, opt).state_dict()
             for i, state in sa["state"].items():
                 for key, value in state.items():
-                    torch.testing.assert_close(sb["state"][i][key], value, rtol=1e-5,
-                                               atol=1e-7, msg=f"{opt} {i} {key}")
+                    torch.testing.assert_close(sb["state"][i][key], value, rtol=0,
+                                               atol=0, msg=f"{opt} {i} {key}")
 
     def update_both(a, b, n):
         for _ in range(n):
@@ -290,7 +292,7 @@ def test_explicit_backward_gives_autograds_updates(layer_norm, action_layer, cri
             la, lb = a.update(batch), b.update(batch)
             assert la.keys() == lb.keys()
             for key in la:
-                assert la[key] == pytest.approx(lb[key], rel=1e-5, abs=1e-7, nan_ok=True)
+                assert la[key] == lb[key] or (math.isnan(la[key]) and math.isnan(lb[key]))
 
     update_both(auto, explicit, 6)
     assert explicit.actor_version == auto.actor_version == 4

@@ -84,9 +84,9 @@ class DDPGConfig:
     # bits, so runs are not bit-for-bit those of the default Adam.
     fused_adam: bool = False
     # The update's gradients by a written-out backward pass instead of
-    # autograd (training/explicit_backward.py): the same update, about 2x
-    # cheaper on these small networks; equal to autograd's to float32
-    # rounding, so runs are not bit-for-bit those of autograd.
+    # autograd (training/explicit_backward.py): the same update, the same
+    # numbers bit for bit (the same kernels in the same order), about 2x
+    # cheaper on these small networks.
     explicit_backward: bool = False
 
 

@@ -11,14 +11,19 @@ needs, and the backward pass calls the kernels autograd calls
 (``threshold_backward`` for ReLU, ``native_layer_norm_backward``,
 ``tanh_backward``, and a linear layer's products) in reverse order, without
 a graph; Adam runs through torch's functional ``adam`` on the optimiser's
-own state tensors.  The results equal autograd's bit for bit on this
-machine (tests/test_ddpg.py compares every parameter after several updates
-for each network layout, to float32 rounding).
+own state tensors.  The same kernels on the same numbers in the same order
+(down to the L2 term's, ``(2 W) (0.5 critic_l2)``) give autograd's results
+bit for bit: tests/test_ddpg.py compares every parameter and optimiser
+state after several updates for four network layouts, and a 2,000-step
+paper_fast.yaml run gave the same checkpoint with and without this option.
 
 Why: with ``train.async_env`` the learner runs beside the simulation on a
-two-CPU machine, and the busier the learner the slower the simulation
-(benchmarks/train_speed.py).  One update: 1.6 ms with autograd, about 0.8 ms
-here (``benchmarks/train_speed.py --updates``).
+two-CPU machine, where work on one CPU slows the other (paired runs here:
+the env process 5-17 % faster without the updates, noisy), and the updates
+should leave the learner time to spare.  One update of SB3's layout (no layer norm)
+with fused Adam: 1.44-1.62 ms with autograd, 0.67-0.78 ms here; with
+paper.yaml's layer norm 1.83-1.95 ms and 0.97-1.05 ms (benchmarks/train_speed.py
+prints them).
 
 For a hidden layer z = x W^T + b, y = LN(z) (or y = z), h = relu(y), from
 dL/dh: dL/dy = dL/dh [h > 0]; dL/dz by the LayerNorm backward; dL/dW =
@@ -34,6 +39,12 @@ from torch.optim.adam import adam
 from ballbot_drake.training.replay import Batch
 
 _aten = torch.ops.aten
+
+
+def _weight_grad(x, dz):
+    """dL/dW = (dL/dz)^T x, computed as autograd does, (x^T dL/dz)^T, so that
+    the products round alike."""
+    return x.t().mm(dz).t().contiguous()
 
 
 class _Net:
@@ -78,7 +89,7 @@ class _Net:
         (None: none wanted), and dL/d(extra input) returned (or None)."""
         w_out, b_out = self.out
         if grads is not None:
-            grads[w_out], grads[b_out] = d_out.t().mm(kept[-1][4]), d_out.sum(0)
+            grads[w_out], grads[b_out] = _weight_grad(kept[-1][4], d_out), d_out.sum(0)
         dh = d_out.mm(w_out)
         for k in range(len(self.layers) - 1, -1, -1):
             (weight, bias, ln, n_extra), (x, z, mean, rstd, h) = self.layers[k], kept[k]
@@ -90,7 +101,7 @@ class _Net:
                 if want:
                     grads[ln[1]], grads[ln[2]] = d_gain, d_offset
             if grads is not None:
-                grads[weight], grads[bias] = dz.t().mm(x), dz.sum(0)
+                grads[weight], grads[bias] = _weight_grad(x, dz), dz.sum(0)
             if k == 0 and not n_extra:
                 break  # the observations need no gradient
             dh = dz.mm(weight)
@@ -176,8 +187,8 @@ class ExplicitUpdate:
         l2 = torch.zeros(())
         if c.critic_l2 > 0:
             l2 = 0.5 * c.critic_l2 * sum(w.square().sum() for w in self.l2_weights)
-            for w in self.l2_weights:
-                grads[w].add_(w, alpha=c.critic_l2)
+            for w in self.l2_weights:  # d/dW, in autograd's order of rounding
+                grads[w] = grads[w] + (w * 2.0) * (0.5 * c.critic_l2)
         self.critic_adam.step(grads)
 
         actor_loss = math.nan
