@@ -254,20 +254,21 @@ def test_agent_state_dict_restores_everything():
     np.testing.assert_array_equal(a.act(np.ones(3), noise=True), b.act(np.ones(3), noise=True))
 
 
-@pytest.mark.parametrize("layer_norm,action_layer,critic_l2,obs_clip,fused", [
-    (True, 1, 1e-5, 5.0, True),  # paper.yaml's networks
-    (False, 0, 1e-5, 5.0, True),  # SB3's layout (benchmarks/train_speed.py)
-    (True, 0, 0.0, None, False),
-    (False, 1, 1e-3, 0.5, False),  # a tight clip: some observations clipped
+@pytest.mark.parametrize("layer_norm,action_layer,critic_l2,obs_clip,fused,hidden", [
+    (True, 1, 1e-5, 5.0, True, [16, 16]),  # paper.yaml's networks
+    (False, 0, 1e-5, 5.0, True, [16, 16]),  # SB3's layout (benchmarks/train_speed.py)
+    (True, 0, 0.0, None, False, [16, 16]),
+    (False, 1, 1e-3, 0.5, False, [16, 16]),  # a tight clip: some observations clipped
+    (True, 2, 1e-5, 5.0, True, [16, 12, 8]),  # the action joins the last of three
 ])
 def test_explicit_backward_gives_autograds_updates(layer_norm, action_layer, critic_l2,
-                                                   obs_clip, fused):
+                                                   obs_clip, fused, hidden):
     """ddpg.explicit_backward: the same parameters, optimiser states and losses as
     autograd, through the critic burn-in and after a checkpoint round trip.  Bit
     for bit: both run the same kernels on the same numbers in the same order."""
     options = dict(layer_norm=layer_norm, critic_action_layer=action_layer,
                    critic_l2=critic_l2, obs_clip=obs_clip, fused_adam=fused,
-                   critic_burn_in_steps=2)
+                   critic_burn_in_steps=2, hidden_sizes=hidden)
     auto = make_agent(**options)
     explicit = make_agent(**options, explicit_backward=True)
     buffer = ReplayBuffer(64, 3, 2, np.random.default_rng(0))

@@ -20,10 +20,10 @@ paper_fast.yaml run gave the same checkpoint with and without this option.
 Why: with ``train.async_env`` the learner runs beside the simulation on a
 two-CPU machine, where work on one CPU slows the other (paired runs here:
 the env process 5-17 % faster without the updates, noisy), and the updates
-should leave the learner time to spare.  One update of SB3's layout (no layer norm)
-with fused Adam: 1.44-1.62 ms with autograd, 0.67-0.78 ms here; with
-paper.yaml's layer norm 1.83-1.95 ms and 0.97-1.05 ms (benchmarks/train_speed.py
-prints them).
+should leave the learner time to spare.  One update of SB3's layout (no
+layer norm) with fused Adam: 1.44-1.62 ms with autograd, 0.67-0.87 ms here;
+with paper.yaml's layer norm 1.83-2.14 ms and 0.97-1.20 ms
+(benchmarks/train_speed.py prints them).
 
 For a hidden layer z = x W^T + b, y = LN(z) (or y = z), h = relu(y), from
 dL/dh: dL/dy = dL/dh [h > 0]; dL/dz by the LayerNorm backward; dL/dW =

@@ -57,9 +57,9 @@ def _worker(conn, env_id: str, kwargs: dict, cpu: int | None = None) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    if cpu is not None:
-        os.sched_setaffinity(0, {cpu})  # the parent checked that it may
     try:
+        if cpu is not None:
+            os.sched_setaffinity(0, {cpu})
         if env_id.startswith("Ballbot"):
             import ballbot_drake.gym_env  # noqa: F401  (registers the Ballbot envs)
         env = gym.make(env_id, **kwargs)
