@@ -9,4 +9,10 @@ Modules, read in this order:
 - loop.py       train(config, run_dir): the training loop, evaluation, checkpoints, logs
 - policy_io.py  save_policy, load_policy -> Policy (the saved-policy file)
 - cli.py        the ``train`` and ``evaluate`` subcommands
+
+Speed options (paper_fast.yaml), the same algorithm:
+
+- remote_env.py         train.async_env: the env stepped (and acting) in a child process
+- numpy_actor.py        the actor's forward pass in NumPy, for that process
+- explicit_backward.py  ddpg.explicit_backward: the update without autograd's graph
 """
