@@ -133,13 +133,13 @@ class _Adam:
         group, params = self.optimizer.param_groups[0], self.params
         grad_list = [grads[p] for p in params]
         state = self.optimizer.state
-        if state is not self._state or len(state) != len(params):
+        if state is not self._state:  # the first step, or after load_state_dict
             for p, g in zip(params, grad_list):
                 p.grad = g
-            self.optimizer.step()  # creates the state on the first step
+            self.optimizer.step()  # creates any missing state (every parameter has a grad)
             for p in params:
                 p.grad = None
-            self._state = state if len(state) == len(params) else None
+            self._state = state
             self._lists = [[state[p][name] for p in params]
                            for name in ("exp_avg", "exp_avg_sq", "step")]
             return
