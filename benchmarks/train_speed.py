@@ -12,11 +12,13 @@ Prints, in one run on this machine:
     gradient steps per environment step, after ``learning_starts``), as
     paper.yaml runs it and with paper_fast.yaml's speed options (fused Adam,
     the explicit backward pass, the env stepped in its own process on a CPU
-    of its own while the agent learns);
+    of its own, with tcmalloc, while the agent learns);
   - SB3's DDPG with the same hyperparameters (its MlpPolicy has no layer
     norm, so ours runs without it here too; the action joins the critic at
     its input, as in SB3), with one torch thread, with torch's default
-    threads, and with one thread kept to one CPU (as ours keeps its loop).
+    threads, with one thread kept to one CPU (as ours keeps its loop), and,
+    as ours simulates with tcmalloc, with one thread and tcmalloc, on any
+    CPU and on one (in a process of its own, which preloads it).
 Throughput is measured over the steps after learning starts, so updates are
 included.  The machine's speed drifts by tens of percent over minutes, so
 ours (paper_fast.yaml) and SB3 run back to back in rounds; each round's
@@ -26,6 +28,8 @@ median over rounds is the figure.  Target (issue): ours at least 1.5x SB3's.
 
 import argparse
 import os
+import subprocess
+import sys
 import tempfile
 import time
 
@@ -34,6 +38,7 @@ import numpy as np
 import torch
 
 import ballbot_drake.gym_env  # noqa: F401  (registers BallbotRecovery-v0)
+from ballbot_drake.allocator import find_library, loaded, preloaded
 from ballbot_drake.training.config import load_training_config
 from ballbot_drake.training.loop import train
 
@@ -61,6 +66,7 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
     out evaluations, every 500 steps on one tilt, and the logging at episode
     ends, a few microseconds a step)."""
     import csv
+    import json
     from pathlib import Path
 
     overrides = {
@@ -71,6 +77,7 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
         "train.eval_every": 500, "train.checkpoint_every": 10**9, "train.seed": 0,
         "ddpg.fused_adam": fast, "ddpg.explicit_backward": fast,
         "train.async_env": fast, "train.pin_cpus": fast,
+        "train.env_allocator": "tcmalloc" if fast else "system",
     }
     config = load_training_config(Path(__file__).parents[1] / "training/configs/paper.yaml",
                                   overrides)
@@ -78,6 +85,10 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
         train(config, run_dir, progress=False)
         with open(Path(run_dir) / "progress.csv") as f:
             rows = [(int(r["step"]), float(r["steps_per_s"])) for r in csv.DictReader(f)]
+        ran_with = json.loads((Path(run_dir) / "policy.json").read_text())["env_allocator"]
+    wanted = config.train.env_allocator if find_library(config.train.env_allocator) else "system"
+    if ran_with != wanted:
+        raise RuntimeError(f"our env process ran with {ran_with}, not {wanted}")
     # Each row's rate covers the steps since the row before it (500; both
     # step counts are multiples of 500, so none straddles learning_starts).
     steps_and_times = [(step - before, (step - before) / rate)
@@ -86,9 +97,25 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
     return sum(n for n, _ in steps_and_times) / sum(t for _, t in steps_and_times)
 
 
+def in_child(allocator: str, *args: str) -> float:
+    """Runs ``train_speed.py --child ARGS`` in a process that preloads
+    ``allocator`` and returns the rate it prints."""
+    with preloaded(allocator):
+        out = subprocess.run([sys.executable, __file__, "--child", *args], check=True,
+                             capture_output=True, text=True).stdout
+    kind, rate = out.strip().splitlines()[-1].split()
+    if kind != allocator:
+        raise RuntimeError(f"the child ran with {kind}, not {allocator}")
+    return float(rate)
+
+
 def sb3_rate(steps: int, learning_starts: int, threads: int | None,
-             pin: bool = False) -> float:
-    """``pin``: the process kept to one CPU for the run, as ours pins its loop."""
+             pin: bool = False, allocator: str = "system") -> float:
+    """``pin``: the process kept to one CPU for the run, as ours pins its loop.
+    ``allocator`` other than "system": in a child process that preloads it."""
+    if allocator != "system":
+        return in_child(allocator, "sb3", str(steps), str(learning_starts), str(threads),
+                        str(int(pin)))
     affinity = os.sched_getaffinity(0) if pin else None
     if pin:
         os.sched_setaffinity(0, {max(affinity)})
@@ -161,7 +188,21 @@ def _update_ms(layer_norm: bool, repeats: int, per_repeat: int) -> dict:
     return {name: float(np.median(t)) for name, t in times.items()}
 
 
+def child(args: list[str]) -> None:
+    """``--child sb3 STEPS LEARNING_STARTS THREADS PIN`` or ``--child env STEPS
+    SIGMA``: prints this process's allocator and the rate."""
+    if args[0] == "sb3":
+        steps, starts, threads, pin = (int(a) for a in args[1:])
+        rate = sb3_rate(steps, starts, threads, bool(pin))
+    else:
+        rate = env_rate(int(args[1]), float(args[2]))
+    print(loaded(), rate)
+
+
 def main():
+    if sys.argv[1:2] == ["--child"]:
+        child(sys.argv[2:])
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="timed steps per run")
     parser.add_argument("--learning-starts", type=int, default=500)
@@ -180,16 +221,28 @@ def main():
     default_threads = torch.get_num_threads()
     sb3_names = {"SB3 DDPG (1 torch thread)": (1, False),
                  f"SB3 DDPG ({default_threads} torch threads)": (default_threads, False)}
-    if hasattr(os, "sched_setaffinity"):
+    pinning = hasattr(os, "sched_setaffinity")
+    if pinning:
         sb3_names["SB3 DDPG (1 thread, one CPU)"] = (1, True)
-    env_noise = "environment alone (noise 0.2)"
-    rates = {name: [] for name in ("ours (paper_fast.yaml)", *sb3_names, env_noise)}
+    env_names = {"environment alone (noise 0.2)": "system"}
+    tcmalloc = find_library("tcmalloc") is not None
+    if tcmalloc:
+        sb3_names["SB3 DDPG (1 thread, tcmalloc)"] = (1, False, "tcmalloc")
+        if pinning:
+            sb3_names["SB3 DDPG (1 thread, one CPU, tcmalloc)"] = (1, True, "tcmalloc")
+        env_names["environment alone (noise 0.2, tcmalloc)"] = "tcmalloc"
+    else:
+        print("tcmalloc not found (apt-get install libtcmalloc-minimal4): ours and SB3 run "
+              "with the system's malloc", flush=True)
+    rates = {name: [] for name in ("ours (paper_fast.yaml)", *sb3_names, *env_names)}
     ratios = []
     for r in range(args.rounds):
         rates["ours (paper_fast.yaml)"].append(ours_rate(n, start, fast=True))
-        for name, (threads, pin) in sb3_names.items():
-            rates[name].append(sb3_rate(n, start, threads, pin))
-        rates[env_noise].append(env_rate(n, 0.2))  # what ours could reach at most
+        for name, options in sb3_names.items():
+            rates[name].append(sb3_rate(n, start, *options))
+        for name, allocator in env_names.items():  # what ours could reach at most
+            rates[name].append(env_rate(n, 0.2) if allocator == "system"
+                               else in_child(allocator, "env", str(n), "0.2"))
         best_sb3 = max(rates[name][-1] for name in sb3_names)
         ratios.append(rates["ours (paper_fast.yaml)"][-1] / best_sb3)
         print(f"round {r + 1}/{args.rounds}: " + ", ".join(
@@ -201,9 +254,9 @@ def main():
     print(f"\nBallbotRecovery-v0, {n} timed steps a run, steps/s (median and range "
           f"over {args.rounds} rounds)")
     for name, rate in rates.items():
-        print(f"  {name:<34} {np.median(rate):7.1f}  ({min(rate):.1f}-{max(rate):.1f})")
+        print(f"  {name:<40} {np.median(rate):7.1f}  ({min(rate):.1f}-{max(rate):.1f})")
     for name, rate in once.items():
-        print(f"  {name:<34} {rate:7.1f}  (once, after the rounds)")
+        print(f"  {name:<40} {rate:7.1f}  (once, after the rounds)")
     print(f"  ours (paper_fast.yaml) / best SB3 of its round: median {np.median(ratios):.2f}x "
           f"(rounds: {', '.join(f'{x:.2f}' for x in ratios)}) (target >= 1.5x)")
     print(f"  ours (paper.yaml) / best SB3 median: {once['ours (paper.yaml)'] / sb3_median:.2f}x")

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 
+from ballbot_drake.allocator import find_library
 from ballbot_drake.training import policy_io
 from ballbot_drake.training.config import load_training_config
 from ballbot_drake.training.ddpg import DDPG
@@ -274,6 +275,7 @@ def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
         config = ballbot_config(n)
         config.train.async_env = True
         config.train.pin_cpus = True
+        config.train.env_allocator = "tcmalloc"  # where installed (else a warning)
         config.ddpg.fused_adam = True
         config.ddpg.explicit_backward = True
         return config
@@ -285,10 +287,13 @@ def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
     train(cfg(102), tmp_path / "a", resume=True, progress=False)
     train(cfg(102), tmp_path / "b", progress=False)
     assert_same_checkpoint(tmp_path / "a" / CHECKPOINT, tmp_path / "b" / CHECKPOINT)
-    # The transitions are the sequential loop's: the warm-up (50 steps, across
-    # an episode's end, where the env process drops the act sent ahead) bit
-    # for bit; then the initial actor (the critic burns in for 10 updates, 20
-    # steps), which acts in the env process in NumPy, so to float32 rounding.
+    meta = json.loads((tmp_path / "b" / "policy.json").read_text())
+    assert meta["env_allocator"] == ("tcmalloc" if find_library("tcmalloc") else "system")
+    # The transitions are the sequential loop's (whose simulation runs with
+    # the system's malloc): the warm-up (50 steps, across an episode's end,
+    # where the env process drops the act sent ahead) bit for bit; then the
+    # initial actor (the critic burns in for 10 updates, 20 steps), which acts
+    # in the env process in NumPy, so to float32 rounding.
     # Only the updates lag one transition behind.
     train(ballbot_config(60), tmp_path / "s", progress=False)
     train(cfg(60), tmp_path / "p", progress=False)

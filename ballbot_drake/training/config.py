@@ -24,6 +24,7 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
+from ballbot_drake.allocator import ALLOCATORS
 from ballbot_drake.typed_yaml import (
     ConfigError,
     check_tree,
@@ -111,6 +112,11 @@ class TrainConfig:
     # share a CPU or migrate (benchmarks/train_speed.py measures it).  Ignored
     # otherwise.
     pin_cpus: bool = False
+    # With async_env: the malloc of the env's process, "system", "tcmalloc" or
+    # "jemalloc" (ballbot_drake/allocator.py: the simulation steps 20-30 %
+    # faster with either, with the same results).  One not installed gives a
+    # warning and the system's.
+    env_allocator: str = "system"
 
 
 @dataclass
@@ -279,4 +285,9 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
     for name in ("eval_seed", "seed", "torch_threads"):
         value = getattr(t, name)
         _require(value >= 0, f"train.{name}", f"must be non-negative, got {value}")
+    _require(t.env_allocator in ALLOCATORS, "train.env_allocator",
+             f"must be one of {tuple(ALLOCATORS)}, got {t.env_allocator!r}")
+    _require(t.env_allocator == "system" or t.async_env, "train.env_allocator",
+             f"({t.env_allocator!r}) is for the env's own process: it needs "
+             "train.async_env: true")
     return config

@@ -66,6 +66,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from ballbot_drake.allocator import loaded as loaded_allocator
 from ballbot_drake.params import ConfigError, load_config
 from ballbot_drake.training.config import (
     TrainingConfig,
@@ -92,12 +93,13 @@ class TrainingError(Exception):
 
 
 def make_env(env_id: str, env_config: str = "", remote: bool = False,
-             cpu: int | None = None) -> gym.Env:
+             cpu: int | None = None, allocator: str = "system") -> gym.Env:
     """gymnasium.make(env_id), with a clear TrainingError for what DDPG cannot use.
 
     ``env_config``: a project parameter file for the Ballbot envs ("" = defaults).
     ``remote``: build it in a child process (``SubprocessEnv``, for
-    ``train.async_env``), kept on CPU ``cpu`` if given.
+    ``train.async_env``), kept on CPU ``cpu`` if given, with malloc
+    ``allocator`` (``train.env_allocator``).
     """
     kwargs = {}
     if env_config:
@@ -116,7 +118,7 @@ def make_env(env_id: str, env_config: str = "", remote: bool = False,
             gym.spec(env_id)  # an unknown id fails here, before a process starts
             if env_config:
                 load_config(env_config)
-            env = SubprocessEnv(env_id, cpu=cpu, **kwargs)
+            env = SubprocessEnv(env_id, cpu=cpu, allocator=allocator, **kwargs)
         else:
             env = gym.make(env_id, **kwargs)
     except ConfigError as err:
@@ -467,7 +469,8 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     # the first (set at the loop's start, undone at its end).
     cpus = sorted(allowed_cpus()) if t.async_env and t.pin_cpus else []
     env_cpu, loop_cpu = (cpus[-1], cpus[0]) if len(cpus) >= 2 else (None, None)
-    env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu)
+    env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu,
+                   allocator=t.env_allocator)
     eval_env = make_env(config.env_id, config.env_config)
     obs_dim = env.observation_space.shape[0]
     act_dim = env.action_space.shape[0]
@@ -577,12 +580,14 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
                 update_credit -= 1.0
 
     git_commit = _git_commit()
+    # The malloc the training env's simulation actually ran with (its process's).
+    env_allocator = getattr(env, "allocator", None) or loaded_allocator()
 
     def write_policy(stem: str, **extra) -> Path:
         """STEM.pt (the actor) and STEM.json (how it came about)."""
         meta = {"env_id": config.env_id, "config": config_to_dict(config), "seed": t.seed,
                 "steps": step, "episodes": episodes_done, "wall_time": round(wall_time(), 3),
-                **extra, "git_commit": git_commit}
+                "env_allocator": env_allocator, **extra, "git_commit": git_commit}
         path = save_policy(run_dir / f"{stem}.pt", agent, env, meta)
         _atomic_write_bytes(run_dir / f"{stem}.json",
                             (json.dumps(meta, indent=2, allow_nan=True) + "\n").encode())

@@ -25,6 +25,10 @@ async case): with the parent acting, the simulator waited a median 0.3-0.4
 ms between steps (pipe round trip, replay insert, the actor); acting in the
 child, 0.07 ms, plus the NumPy actor's 0.1 ms.  A shared-memory mailbox in
 place of the pipe was tried before that and measured no faster.
+
+The child may run with another malloc (``allocator``, from
+``train.env_allocator``): Drake's contact step allocates a lot, and with
+tcmalloc it runs 20-30 % faster (``ballbot_drake/allocator.py``).
 """
 
 import multiprocessing as mp
@@ -37,6 +41,7 @@ import weakref
 import gymnasium as gym
 import numpy as np
 
+from ballbot_drake.allocator import check_name, loaded, preloaded
 from ballbot_drake.training.numpy_actor import scale_action
 
 # Waking a process blocked on a pipe costs a few hundred microseconds on
@@ -67,7 +72,7 @@ def _worker(conn, env_id: str, kwargs: dict, cpu: int | None = None) -> None:
         conn.send(("error", f"{type(err).__name__}: {err}"))
         conn.close()
         return
-    conn.send(("ok", (env.observation_space, env.action_space, env.spec)))
+    conn.send(("ok", (env.observation_space, env.action_space, env.spec, loaded())))
     actor = None  # a NumpyActor, sent with act
     low = np.asarray(env.action_space.low, dtype=np.float64)  # as DDPG scales actions
     high = np.asarray(env.action_space.high, dtype=np.float64)
@@ -127,15 +132,21 @@ def _worker(conn, env_id: str, kwargs: dict, cpu: int | None = None) -> None:
 class SubprocessEnv:
     """The subset of gym.Env the training loop uses, in a child process."""
 
-    def __init__(self, env_id: str, cpu: int | None = None, **kwargs):
-        """``cpu``: keep the child on this CPU (one of ``os.sched_getaffinity(0)``)."""
+    def __init__(self, env_id: str, cpu: int | None = None, allocator: str = "system",
+                 **kwargs):
+        """``cpu``: keep the child on this CPU (one of ``os.sched_getaffinity(0)``).
+        ``allocator``: the child's malloc (``ballbot_drake.allocator``; one not
+        installed gives a RuntimeWarning and the system's); ``self.allocator``
+        is the one it runs with."""
         if cpu is not None and cpu not in allowed_cpus():
             raise ValueError(f"CPU {cpu} is not among this process's {sorted(allowed_cpus())}")
+        check_name(allocator)
         context = mp.get_context("spawn")  # Drake and torch dislike fork()
         self._conn, child = context.Pipe()
         self._process = context.Process(target=_worker, args=(child, env_id, kwargs, cpu),
                                         daemon=True)
-        self._process.start()
+        with preloaded(allocator):
+            self._process.start()
         child.close()
         # However this object goes (closed, dropped after an error), the child
         # and the pipe go with it.
@@ -143,7 +154,7 @@ class SubprocessEnv:
         self._queued = []  # "step" or "act" for each reply still to come, oldest first
         self._episode_over = False  # an act's episode ended: reset before the next act
         self.closed = False
-        self.observation_space, self.action_space, self.spec = self._receive()
+        self.observation_space, self.action_space, self.spec, self.allocator = self._receive()
 
     def _receive(self):
         try:

@@ -1,6 +1,7 @@
 # paper.yaml with the speed options on (same algorithm; see README,
 # "Benchmarks"): fused Adam, the update's backward pass written out, and the
-# env stepped in its own process, on a CPU of its own, while the agent learns.  Runs are not bit-for-bit those of paper.yaml.
+# env stepped in its own process, on a CPU of its own and with tcmalloc, while
+# the agent learns.  Runs are not bit-for-bit those of paper.yaml.
 #
 # DDPG as the paper trained it (Zhou et al., Table I and Algorithm 1), as a residual on
 # top of the LQR in BallbotRecovery-v0.
@@ -53,4 +54,7 @@ train:
   async_env: true                 # [ours] speed: simulate while learning
   pin_cpus: true                  # [ours] speed: the loop and the env's process on CPUs of
                                   #   their own (Linux, 2+ CPUs; ignored otherwise)
+  env_allocator: tcmalloc         # [ours] speed: the env's process with tcmalloc's malloc
+                                  #   (apt-get install libtcmalloc-minimal4; without it, a
+                                  #   warning and the system's malloc), same results
   torch_threads: 1                # [ours] tiny networks; the simulation dominates
