@@ -13,6 +13,8 @@ import json
 import time
 from pathlib import Path
 
+from .allocator import loaded
+
 PAPER_CASE = (210.0, 7.5)
 
 
@@ -89,6 +91,7 @@ def run_demo(args) -> int:
         "case": {"alpha_deg": alpha, "beta_deg": beta, "why": why,
                  "episodes": {n: e.summary() for n, e in episodes.items()}},
         "wall_s": round(time.perf_counter() - start, 1),
+        "malloc": loaded(),  # make demo preloads tcmalloc where installed (Makefile)
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.json:
@@ -112,5 +115,6 @@ def run_demo(args) -> int:
         print_summary(maps[name].summary())
     print(f"\nwrote {out}/: comparison.png, time_figures.png, recovery_lqr.png, "
           f"recovery_compound.png, replay_lqr.html, replay_compound.html, map_lqr/, "
-          f"map_compound/, summary.json  ({summary['wall_s']:.0f} s)")
+          f"map_compound/, summary.json  ({summary['wall_s']:.0f} s, malloc: "
+          f"{summary['malloc']})")
     return 0

@@ -94,6 +94,8 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         self._recovered_rad = math.radians(config.episode.recovered_angle_deg)
         self._fall = None
         simulator = Simulator(diagram)
+        self._root_context = simulator.get_mutable_context()
+        self._plant_context = self._plant.GetMyContextFromRoot(self._root_context)
         simulator.set_monitor(self._monitor)
         n_obs = len(OBSERVATION_NAMES)
         super().__init__(
@@ -121,6 +123,8 @@ class BallbotRecoveryEnv(DrakeGymEnv):
 
     # --- Drake side -----------------------------------------------------------
     def _plant_positions(self, root_context) -> np.ndarray:
+        if root_context is self._root_context:  # the monitor, every plant step
+            return self._plant.GetPositions(self._plant_context)
         return self._plant.GetPositions(self._plant.GetMyContextFromRoot(root_context))
 
     def _monitor(self, root_context):

@@ -72,20 +72,27 @@ def cos_tilt(q_body) -> float:
 
 
 class FallDetector:
-    """Judges the plant's positions q: "tilt", "ball_out" or None (runs every
-    step)."""
+    """Judges the plant's positions q: "tilt", "ball_out" or None.
+
+    It runs at every plant step, so it works on Python floats (the same
+    double arithmetic as ``cos_tilt`` on NumPy's, in the same order, at a
+    fraction of the cost per element)."""
 
     def __init__(self, index: StateIndex, config: Config):
-        self._index = index
+        self._body = slice(index.body_q, index.body_q + 7)  # quaternion, position
+        self._ball = slice(index.ball_q + 4, index.ball_q + 7)  # position
         self._cos_fall = math.cos(math.radians(config.episode.fall_angle_deg))
         self._offset_limit_sq = config.episode.ball_offset_limit ** 2
 
     def __call__(self, x: np.ndarray) -> str | None:
-        i = self._index
-        if not cos_tilt(x[i.body_q:i.body_q + 4]) >= self._cos_fall:  # also catches NaN
+        qw, qx, qy, qz, bx, by, bz = x[self._body].tolist()
+        norm_sq = qw * qw + qx * qx + qy * qy + qz * qz
+        # not >=: also catches NaN (and a zero quaternion, as NumPy's 0/0 would)
+        if not (norm_sq > 0.0 and 1.0 - 2.0 * (qx * qx + qy * qy) / norm_sq >= self._cos_fall):
             return "tilt"
-        d = x[i.body_q + 4:i.body_q + 7] - x[i.ball_q + 4:i.ball_q + 7]
-        if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > self._offset_limit_sq:
+        px, py, pz = x[self._ball].tolist()
+        dx, dy, dz = bx - px, by - py, bz - pz
+        if dx * dx + dy * dy + dz * dz > self._offset_limit_sq:
             return "ball_out"
         return None
 
@@ -175,6 +182,7 @@ class EpisodeRunner:
         self.plant = self.handles.model.plant
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
+        self._plant_context = self.plant.GetMyContextFromRoot(self.context)
         self._index = StateIndex(self.plant, self.handles.model.ball,
                                  self.handles.model.body)
         self._settled = settled_state(config)
@@ -200,6 +208,8 @@ class EpisodeRunner:
         return EventStatus.DidNothing()
 
     def _plant_positions(self, root_context) -> np.ndarray:
+        if root_context is self.context:  # the monitor, every plant step
+            return self.plant.GetPositions(self._plant_context)
         return self.plant.GetPositions(self.plant.GetMyContextFromRoot(root_context))
 
     def fall_reason(self, q: np.ndarray) -> str | None:

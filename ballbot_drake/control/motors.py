@@ -73,18 +73,20 @@ class MotorDrives(LeafSystem):
         self.DeclareVectorOutputPort("torque", BasicVector(3), self._calc_torque)
 
     def _calc_torque(self, context, output):
-        target = self._target.Eval(context)
-        omega = self._speed.Eval(context)
         if not self._per_motor:
+            target = self._target.Eval(context)
+            omega = self._speed.Eval(context)
             desired = self._gain * (target - omega)
             output.SetFromVector(saturate(self._motor, desired, omega))
             return
+        # Python floats: the same double arithmetic as NumPy's, cheaper per
+        # element, and this runs at every plant step.
         gain, stall, inv_w0, limit = self._gain, self._stall, self._inv_w0, self._limit
-        tau = [0.0, 0.0, 0.0]
-        for i in range(3):
-            w = omega[i]
-            t = gain * (target[i] - w)
+        tau = []
+        for target, w in zip(self._target.Eval(context).tolist(),
+                             self._speed.Eval(context).tolist()):
+            t = gain * (target - w)
             hi = min(stall * (1.0 - w * inv_w0), limit)
             lo = max(stall * (-1.0 - w * inv_w0), -limit)
-            tau[i] = hi if t > hi else (lo if t < lo else t)
+            tau.append(hi if t > hi else (lo if t < lo else t))
         output.SetFromVector(tau)
