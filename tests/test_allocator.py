@@ -37,7 +37,8 @@ def test_system_changes_nothing():
     before = os.environ.get("LD_PRELOAD")
     with preloaded("system") as lib:
         assert lib is None and os.environ.get("LD_PRELOAD") == before
-    assert loaded() == "system"  # pytest itself runs with the system's malloc
+    if not before:  # pytest itself runs with the system's malloc
+        assert loaded() == "system"
 
 
 def test_a_missing_library_warns_and_falls_back(monkeypatch):
@@ -59,6 +60,8 @@ def test_children_started_inside_preload_it_and_the_environment_is_restored(monk
 
 
 @needs_tcmalloc
+@pytest.mark.skipif(bool(os.environ.get("LD_PRELOAD")),
+                    reason="LD_PRELOAD is set: no child would run with the system's malloc")
 def test_the_simulation_is_bit_for_bit_the_same_with_tcmalloc():
     """An allocator does no arithmetic: a whole BallbotRecovery-v0 episode
     under noisy actions gives the same bits in an env process with tcmalloc
