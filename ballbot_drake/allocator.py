@@ -12,7 +12,9 @@ compares whole episodes).
 A library can take malloc's place only as a process starts, so this is for
 child processes: inside ``preloaded(name)``, processes started with spawn or
 exec preload the allocator (through ``LD_PRELOAD``); ``loaded()`` says which
-allocator a process runs with.  For a process of your own, start it as
+allocator a process runs with.  (The first process started that way also
+starts multiprocessing's resource tracker, which keeps the allocator for
+its life: harmless.)  For a process of your own, start it as
 ``LD_PRELOAD=libtcmalloc_minimal.so.4 ballbot ...``.
 """
 
@@ -70,20 +72,24 @@ def preloaded(name: str):
         yield lib
     finally:
         if before is None:
-            del os.environ["LD_PRELOAD"]
+            os.environ.pop("LD_PRELOAD", None)
         else:
             os.environ["LD_PRELOAD"] = before
 
 
+# A symbol only the allocator exports, looked up in the process's global
+# scope (where a preloaded library is, and a library some extension loaded
+# later with RTLD_LOCAL is not).
+_SIGNATURES = {"tcmalloc": "tc_malloc", "jemalloc": "mallctl"}
+
+
 def loaded() -> str:
-    """"tcmalloc", "jemalloc" or "system": the allocator this process runs with
-    (read from the libraries mapped into it; "system" where it cannot tell)."""
-    try:
-        with open("/proc/self/maps") as f:
-            maps = f.read()
-    except OSError:
+    """"tcmalloc", "jemalloc" or "system": the allocator whose malloc this
+    process uses ("system" where it cannot tell, off Linux)."""
+    if not sys.platform.startswith("linux"):
         return "system"
-    for name, libs in ALLOCATORS.items():
-        if any(f"lib{lib}." in maps for lib in libs):
+    scope = ctypes.CDLL(None)
+    for name, symbol in _SIGNATURES.items():
+        if hasattr(scope, symbol):
             return name
     return "system"

@@ -101,9 +101,11 @@ def in_child(allocator: str, *args: str) -> float:
     """Runs ``train_speed.py --child ARGS`` in a process that preloads
     ``allocator`` and returns the rate it prints."""
     with preloaded(allocator):
-        out = subprocess.run([sys.executable, __file__, "--child", *args], check=True,
-                             capture_output=True, text=True).stdout
-    kind, rate = out.strip().splitlines()[-1].split()
+        done = subprocess.run([sys.executable, __file__, "--child", *args],
+                              capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"train_speed.py --child {' '.join(args)} failed:\n{done.stderr}")
+    kind, rate = done.stdout.strip().splitlines()[-1].split()
     if kind != allocator:
         raise RuntimeError(f"the child ran with {kind}, not {allocator}")
     return float(rate)
@@ -205,6 +207,10 @@ def main():
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="timed steps per run")
+    if loaded() != "system":
+        parser.error(f"this process runs with {loaded()}: run it without preloading an "
+                     "allocator, which the runs with the system's malloc would inherit (the "
+                     "script preloads tcmalloc where it measures it)")
     parser.add_argument("--learning-starts", type=int, default=500)
     parser.add_argument("--rounds", type=int, default=5,
                         help="rounds of ours (paper_fast.yaml) against SB3, back to back")

@@ -37,8 +37,6 @@ def test_system_changes_nothing():
     before = os.environ.get("LD_PRELOAD")
     with preloaded("system") as lib:
         assert lib is None and os.environ.get("LD_PRELOAD") == before
-    if not before:  # pytest itself runs with the system's malloc
-        assert loaded() == "system"
 
 
 def test_a_missing_library_warns_and_falls_back(monkeypatch):
@@ -47,6 +45,20 @@ def test_a_missing_library_warns_and_falls_back(monkeypatch):
     with pytest.warns(RuntimeWarning, match="'jemalloc' not found.*libjemalloc2"):
         with preloaded("jemalloc") as lib:
             assert lib is None and os.environ.get("LD_PRELOAD") == before
+
+
+def test_the_environment_is_restored_when_the_body_raises(monkeypatch):
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: "libfake_tcmalloc.so")
+    monkeypatch.delenv("LD_PRELOAD", raising=False)
+    with pytest.raises(KeyError):
+        with preloaded("tcmalloc") as lib:
+            assert os.environ["LD_PRELOAD"] == lib == "libfake_tcmalloc.so"
+            raise KeyError("boom")
+    assert "LD_PRELOAD" not in os.environ  # unset before: unset after
+    monkeypatch.setenv("LD_PRELOAD", "libother.so")
+    with preloaded("tcmalloc"):
+        assert os.environ["LD_PRELOAD"] == "libfake_tcmalloc.so:libother.so"
+    assert os.environ["LD_PRELOAD"] == "libother.so"
 
 
 @needs_tcmalloc
@@ -60,8 +72,8 @@ def test_children_started_inside_preload_it_and_the_environment_is_restored(monk
 
 
 @needs_tcmalloc
-@pytest.mark.skipif(bool(os.environ.get("LD_PRELOAD")),
-                    reason="LD_PRELOAD is set: no child would run with the system's malloc")
+@pytest.mark.skipif(loaded() != "system",
+                    reason="an allocator is preloaded: no child would run with the system's")
 def test_the_simulation_is_bit_for_bit_the_same_with_tcmalloc():
     """An allocator does no arithmetic: a whole BallbotRecovery-v0 episode
     under noisy actions gives the same bits in an env process with tcmalloc

@@ -112,3 +112,50 @@ def test_time_step_convergence_trajectory(reference_runner, runner):
         # of the initial tilt and half the report map's 1-degree beta step.
         assert error.max() < 0.5, error.max()
         assert error[ours.time[:n] > 0.2].max() < 0.2, error[ours.time[:n] > 0.2].max()
+
+
+def test_fall_detector_gives_the_numpy_formulas_answers_at_their_edges():
+    """The detector runs on Python floats; it must answer as the NumPy
+    formulas (cos_tilt and the offset's squared norm) do, also for NaN,
+    infinite, zero and unnormalised quaternions and offsets at the limit."""
+    from types import SimpleNamespace
+
+    from ballbot_drake.params import load_config
+    from ballbot_drake.recovery import FallDetector, cos_tilt
+
+    config = load_config()
+    cos_fall = math.cos(math.radians(config.episode.fall_angle_deg))
+    limit_sq = config.episode.ball_offset_limit ** 2
+    index = SimpleNamespace(body_q=7, ball_q=0)  # ball's q first, then the body's
+    detect = FallDetector(index, config)
+
+    def reference(x):  # the NumPy form
+        with np.errstate(all="ignore"):
+            if not cos_tilt(x[7:11]) >= cos_fall:
+                return "tilt"
+            d = x[11:14] - x[4:7]
+            return "ball_out" if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > limit_sq else None
+
+    rng = np.random.default_rng(0)
+    limit = config.episode.ball_offset_limit
+    cases = []
+    for _ in range(300):
+        x = np.zeros(14)
+        x[7:11] = rng.normal(size=4) * rng.choice([1e-3, 1.0, 1e3])
+        x[7] += rng.choice([0.0, 5.0])  # near upright or anywhere
+        x[4:7] = rng.normal(size=3)
+        x[11:14] = x[4:7] + rng.normal(size=3) * limit
+        cases.append(x)
+    for quaternion in ([0, 0, 0, 0], [np.nan, 0, 0, 0], [np.inf, 0, 0, 0], [1, np.inf, 0, 0],
+                       [2, 0, 0, 0], [math.cos(0.3), math.sin(0.3), 0, 0]):
+        x = np.zeros(14)
+        x[7:11] = quaternion
+        cases.append(x)
+    for offset in (limit, math.nextafter(limit, 1.0), np.nan, np.inf):
+        x = np.zeros(14)
+        x[7] = 1.0
+        x[11] = offset
+        cases.append(x)
+    answers = [detect(x) for x in cases]
+    assert answers == [reference(x) for x in cases]
+    assert {"tilt", "ball_out", None} <= set(answers)  # every branch was taken

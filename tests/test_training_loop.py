@@ -14,6 +14,7 @@ import pytest
 import torch
 
 from ballbot_drake.allocator import find_library
+from ballbot_drake.allocator import loaded as loaded_allocator
 from ballbot_drake.training import policy_io
 from ballbot_drake.training.config import load_training_config
 from ballbot_drake.training.ddpg import DDPG
@@ -288,7 +289,8 @@ def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
     train(cfg(102), tmp_path / "b", progress=False)
     assert_same_checkpoint(tmp_path / "a" / CHECKPOINT, tmp_path / "b" / CHECKPOINT)
     meta = json.loads((tmp_path / "b" / "policy.json").read_text())
-    assert meta["env_allocator"] == ("tcmalloc" if find_library("tcmalloc") else "system")
+    if loaded_allocator() == "system":  # (an inherited preload would reach the child too)
+        assert meta["env_allocator"] == ("tcmalloc" if find_library("tcmalloc") else "system")
     # The transitions are the sequential loop's (whose simulation runs with
     # the system's malloc): the warm-up (50 steps, across an episode's end,
     # where the env process drops the act sent ahead) bit for bit; then the

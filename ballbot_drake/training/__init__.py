@@ -15,4 +15,5 @@ Speed options (paper_fast.yaml), the same algorithm:
 - remote_env.py         train.async_env: the env stepped (and acting) in a child process
 - numpy_actor.py        the actor's forward pass in NumPy, for that process
 - explicit_backward.py  ddpg.explicit_backward: the update without autograd's graph
+- ../allocator.py       train.env_allocator: tcmalloc (or jemalloc) in the env's process
 """

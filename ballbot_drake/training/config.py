@@ -289,5 +289,5 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
              f"must be one of {tuple(ALLOCATORS)}, got {t.env_allocator!r}")
     _require(t.env_allocator == "system" or t.async_env, "train.env_allocator",
              f"({t.env_allocator!r}) is for the env's own process: it needs "
-             "train.async_env: true")
+             "train.async_env: true (or set train.env_allocator: system)")
     return config
