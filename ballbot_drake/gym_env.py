@@ -94,8 +94,8 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         self._recovered_rad = math.radians(config.episode.recovered_angle_deg)
         self._fall = None
         simulator = Simulator(diagram)
-        self._root_context = simulator.get_mutable_context()
-        self._plant_context = self._plant.GetMyContextFromRoot(self._root_context)
+        # The simulator keeps this context for the env's life (reset reuses it).
+        self._plant_context = self._plant.GetMyContextFromRoot(simulator.get_context())
         simulator.set_monitor(self._monitor)
         n_obs = len(OBSERVATION_NAMES)
         super().__init__(
@@ -122,13 +122,11 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         self.augment_batch = BatchAugmenter(config.robot.wheel_azimuths_deg)
 
     # --- Drake side -----------------------------------------------------------
-    def _plant_positions(self, root_context) -> np.ndarray:
-        if root_context is self._root_context:  # the monitor, every plant step
-            return self._plant.GetPositions(self._plant_context)
-        return self._plant.GetPositions(self._plant.GetMyContextFromRoot(root_context))
+    def _plant_positions(self) -> np.ndarray:
+        return self._plant.GetPositions(self._plant_context)
 
     def _monitor(self, root_context):
-        reason = self._detector(self._plant_positions(root_context))
+        reason = self._detector(self._plant_positions())  # root_context: the simulator's
         if reason is not None:
             self._fall = reason
             return EventStatus.ReachedTermination(self.simulator.get_system(), reason)
@@ -192,7 +190,7 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         return obs, reward, bool(terminated), bool(truncated), self._info(solver_error)
 
     def _info(self, solver_error: bool) -> dict:
-        q = self._plant_positions(self.simulator.get_context())
+        q = self._plant_positions()
         cos_beta = cos_tilt(q[self._index.body_q:self._index.body_q + 4])
         tilt = math.acos(max(-1.0, min(1.0, cos_beta))) if math.isfinite(cos_beta) else math.nan
         fell = self._fall is not None

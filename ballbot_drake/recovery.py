@@ -201,16 +201,14 @@ class EpisodeRunner:
 
     # --- the episode ------------------------------------------------------
     def _monitor(self, root_context):
-        reason = self.fall_reason(self._plant_positions(root_context))
+        reason = self.fall_reason(self._plant_positions())  # root_context: self.context
         if reason is not None:
             self._fall = (reason, root_context.get_time())
             return EventStatus.ReachedTermination(self.diagram, reason)
         return EventStatus.DidNothing()
 
-    def _plant_positions(self, root_context) -> np.ndarray:
-        if root_context is self.context:  # the monitor, every plant step
-            return self.plant.GetPositions(self._plant_context)
-        return self.plant.GetPositions(self.plant.GetMyContextFromRoot(root_context))
+    def _plant_positions(self) -> np.ndarray:
+        return self.plant.GetPositions(self._plant_context)
 
     def fall_reason(self, q: np.ndarray) -> str | None:
         """"tilt", "ball_out" or None for the plant's positions q."""
@@ -246,7 +244,7 @@ class EpisodeRunner:
             visualizer.StopRecording()
             visualizer.PublishRecording()
         if not stop_on_fall and self._fall is None:
-            reason = self.fall_reason(self._plant_positions(self.context))
+            reason = self.fall_reason(self._plant_positions())
             if reason:
                 self._fall = (reason, duration_s)
         return self._result(alpha_deg, beta_deg, duration_s, wall,
@@ -256,7 +254,7 @@ class EpisodeRunner:
         ep = self.config.episode
         sim_time = self.context.get_time()
         traj = self.trajectory() if self._loggers else None
-        x = self._plant_positions(self.context)
+        x = self._plant_positions()
         final_beta = math.degrees(inclination(self._index.body_rotation(x)))
         if traj is not None and traj.beta.size:
             betas = np.degrees(traj.beta)

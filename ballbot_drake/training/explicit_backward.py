@@ -53,7 +53,9 @@ class _Net:
     then the output layer's (W, b).  The tensors are the modules' own, which
     the optimisers, the soft updates and load_state_dict change in place."""
 
-    def __init__(self, body, out: nn.Linear, obs_clip, extra_dim: int = 0):
+    def __init__(self, net: nn.Module, extra_dim: int = 0):
+        """``net``: an Actor or a Critic (its body, output layer and obs_clip)."""
+        body = net.body
         self.layers = []
         for k, (linear, norm) in enumerate(zip(body.linears, body.norms)):
             ln = None
@@ -61,8 +63,8 @@ class _Net:
                 ln = (norm.normalized_shape, norm.weight, norm.bias, norm.eps)
             self.layers.append((linear.weight, linear.bias, ln,
                                 extra_dim if k == body.extra_layer else 0))
-        self.out = (out.weight, out.bias)
-        self.obs_clip = obs_clip
+        self.out = (net.out.weight, net.out.bias)
+        self.obs_clip = net.obs_clip
 
     def clip(self, obs):
         return obs if self.obs_clip is None else obs.clamp(-self.obs_clip, self.obs_clip)
@@ -160,12 +162,8 @@ class ExplicitUpdate:
     def __init__(self, agent):
         self.agent = agent
         d = agent.act_dim
-        self.actor = _Net(agent.actor.body, agent.actor.out, agent.actor.obs_clip)
-        self.critic = _Net(agent.critic.body, agent.critic.out, agent.critic.obs_clip, d)
-        self.actor_target = _Net(agent.actor_target.body, agent.actor_target.out,
-                                 agent.actor_target.obs_clip)
-        self.critic_target = _Net(agent.critic_target.body, agent.critic_target.out,
-                                  agent.critic_target.obs_clip, d)
+        self.actor, self.actor_target = _Net(agent.actor), _Net(agent.actor_target)
+        self.critic, self.critic_target = _Net(agent.critic, d), _Net(agent.critic_target, d)
         self.critic_adam = _Adam(agent.critic_optimizer)
         self.actor_adam = _Adam(agent.actor_optimizer)
         self.l2_weights = agent.critic.l2_parameters()
