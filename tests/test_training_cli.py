@@ -9,11 +9,12 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import pytest
 import torch
 
 from ballbot_drake.training.cli import main
 from ballbot_drake.training.ddpg import Actor
-from ballbot_drake.training.loop import CHECKPOINT, read_checkpoint
+from ballbot_drake.training.loop import CHECKPOINT, _StopRequest, read_checkpoint
 from ballbot_drake.training.policy_io import save_policy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,6 +45,53 @@ def test_unknown_env_id_is_one_line_exit_2_and_writes_nothing(tmp_path):
     lines = error_lines(proc.stderr)
     assert len(lines) == 1 and "unknown environment id 'NoSuchEnv-v3'" in lines[0], lines
     assert not (tmp_path / "runs").exists()
+
+
+def test_train_without_config_picks_the_env_s_default(tmp_path, monkeypatch):
+    from ballbot_drake import paths
+    from ballbot_drake.training.cli import DEFAULT_ENV, default_config
+    from ballbot_drake.training.config import TrainingConfig
+
+    assert default_config("Pendulum-v1")[0] == PENDULUM
+    assert default_config("BallbotRecovery-v0")[0] == ROOT / "training" / "configs" / "paper.yaml"
+    assert DEFAULT_ENV == TrainingConfig().env_id  # no --env: the paper's config
+    path, note = default_config("MountainCarContinuous-v0")
+    assert path is None and "TrainingConfig defaults" in note
+    # An installed package without training/configs beside it: the defaults, and why.
+    monkeypatch.setattr(paths, "CONFIGS_DIR", tmp_path / "configs")
+    path, note = default_config("Pendulum-v1")
+    assert path is None and "not found" in note
+    assert "--config training/configs/pendulum.yaml" in note
+
+
+def test_train_pendulum_without_config_uses_pendulum_yaml(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--env", "Pendulum-v1", "--steps", "100", "--out", str(out),
+                 *TINY]) == 0
+    assert f"no --config: {PENDULUM} for 'Pendulum-v1'" in capsys.readouterr().err
+    config = json.loads((out / "policy.json").read_text())["config"]
+    assert config["env_id"] == "Pendulum-v1"
+    assert config["ddpg"]["gamma"] == 0.98 and config["ddpg"]["buffer_size"] == 200000
+
+
+def test_train_unknown_env_without_config_is_exit_2(tmp_path, capsys):
+    out = tmp_path / "runs" / "x"
+    assert main(["train", "--env", "NoSuchEnv-v3", "--steps", "10", "--out", str(out)]) == 2
+    lines = error_lines(capsys.readouterr().err)
+    assert len(lines) == 2, lines  # the note, then the error
+    assert "TrainingConfig defaults for 'NoSuchEnv-v3'" in lines[0]
+    assert "error: unknown environment id 'NoSuchEnv-v3'" in lines[1]
+    assert not (tmp_path / "runs").exists()
+
+
+def test_train_help_says_what_the_default_config_is(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "300")  # no line breaks inside the names
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--help"])
+    assert exit_info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "training/configs/pendulum.yaml for Pendulum-v1" in text
+    assert "training/configs/paper.yaml for BallbotRecovery-v0" in text
 
 
 def test_corrupt_policy_file_is_one_line_exit_2(tmp_path):
@@ -90,31 +138,115 @@ def test_train_resume_and_evaluate_through_the_cli(tmp_path, capsys):
     assert report["mean_return"] == np.mean(report["returns"])
 
 
-def test_ctrl_c_saves_a_checkpoint_at_a_step_boundary_and_exits_130(tmp_path, monkeypatch):
+@pytest.fixture
+def default_sigint():
+    """Python's default SIGINT handler, SIGINT unblocked, whatever the test
+    process inherited (a shell starts a background job with SIGINT ignored,
+    and then a Ctrl-C would be ignored, training would run to its end)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    yield
+    signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    if previous is not None:  # None: set outside Python, cannot be put back
+        signal.signal(signal.SIGINT, previous)
+
+
+def train_with_ctrl_c(monkeypatch, out, at_update=30):
+    """``train`` on Pendulum-v1 for 400 steps with a real SIGINT in the middle
+    of update number ``at_update`` (so at a step count, not a time); returns
+    the exit code and the SIGINT handler in place when the signal was sent."""
     from ballbot_drake.training import ddpg
 
-    calls = {"n": 0}
+    calls, seen = {"n": 0}, {}
     update = ddpg.DDPG.update
 
     def update_then_ctrl_c(self, batch):
         calls["n"] += 1
-        if calls["n"] == 30:  # a real SIGINT, in the middle of an update
-            os.kill(os.getpid(), signal.SIGINT)
+        if calls["n"] == at_update:  # to this thread: handled before the next step
+            seen["handler"] = signal.getsignal(signal.SIGINT)
+            signal.raise_signal(signal.SIGINT)
         return update(self, batch)
 
     monkeypatch.setattr(ddpg.DDPG, "update", update_then_ctrl_c)
-    out = tmp_path / "run"
-    code = main(["train", "--config", str(PENDULUM), "--out", str(out), "--steps", "400",
-                 *TINY])
-    assert code == 130
+    try:
+        code = main(["train", "--config", str(PENDULUM), "--out", str(out), "--steps", "400",
+                     *TINY])
+    finally:
+        monkeypatch.setattr(ddpg.DDPG, "update", update)
+    assert "handler" in seen, f"only {calls['n']} updates: the SIGINT was never sent"
+    return code, seen["handler"]
+
+
+def assert_stopped_at_update_30(out):
     saved = read_checkpoint(out / CHECKPOINT)
     # The update in hand and its step were finished: one update per step after 50.
     assert saved["counters"]["step"] == 50 + 30
     assert saved["agent"]["n_updates"] == 30 and saved["counters"]["update_credit"] == 0
+
+
+def is_stop_handler(handler) -> bool:
+    return isinstance(getattr(handler, "__self__", None), _StopRequest)
+
+
+def test_ctrl_c_saves_a_checkpoint_at_a_step_boundary_and_exits_130(
+        tmp_path, monkeypatch, default_sigint):
+    out = tmp_path / "run"
+    code, handler = train_with_ctrl_c(monkeypatch, out)
+    assert is_stop_handler(handler), handler
+    assert code == 130
+    assert_stopped_at_update_30(out)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
-    monkeypatch.setattr(ddpg.DDPG, "update", update)
     assert main(["train", "--out", str(out), "--steps", "400", "--resume",
                  "--no-progress"]) == 0
+
+
+def test_ctrl_c_checkpoint_works_over_a_program_s_own_sigint_handler(
+        tmp_path, monkeypatch, default_sigint):
+    """Another SIGINT handler set before training (Ray, a user's program):
+    training's takes over for the run and the program's is put back after."""
+    calls = []
+
+    def programs_handler(signum, frame):
+        calls.append(signum)
+
+    signal.signal(signal.SIGINT, programs_handler)
+    out = tmp_path / "run"
+    code, handler = train_with_ctrl_c(monkeypatch, out)
+    assert is_stop_handler(handler), handler
+    assert code == 130
+    assert_stopped_at_update_30(out)
+    assert signal.getsignal(signal.SIGINT) is programs_handler and calls == []
+
+
+def test_a_second_ctrl_c_goes_to_the_previous_handler_and_stops_at_once(default_sigint):
+    calls = []
+
+    def programs_handler(signum, frame):
+        calls.append(signum)
+
+    signal.signal(signal.SIGINT, programs_handler)
+    stop = _StopRequest()
+    stop.install()
+    try:
+        signal.raise_signal(signal.SIGINT)  # the first: a request, checked between steps
+        assert stop.requested and calls == []
+        with pytest.raises(KeyboardInterrupt):
+            stop.check()
+        with pytest.raises(KeyboardInterrupt):  # the second: at once
+            signal.raise_signal(signal.SIGINT)
+        assert calls == [signal.SIGINT]
+    finally:
+        stop.restore()
+    assert signal.getsignal(signal.SIGINT) is programs_handler
+
+
+def test_an_ignored_sigint_stays_ignored(default_sigint):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    stop = _StopRequest()
+    stop.install()
+    signal.raise_signal(signal.SIGINT)
+    stop.restore()
+    assert not stop.requested and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
 def _pendulum_policy(path, obs_dim=3, nan=False):

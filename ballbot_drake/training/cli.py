@@ -24,6 +24,28 @@ from pydrake.common.yaml import yaml_load
 
 from ballbot_drake.params import ConfigError
 
+# ``train`` without --config (and without --resume): the configuration for its
+# environment, in training/configs/ (found as ballbot_drake/paths.py says);
+# any other environment gets the TrainingConfig defaults.
+DEFAULT_CONFIGS = {"Pendulum-v1": "pendulum.yaml", "BallbotRecovery-v0": "paper.yaml"}
+DEFAULT_ENV = "BallbotRecovery-v0"  # TrainingConfig's env_id
+
+
+def default_config(env_id: str) -> tuple[Path | None, str]:
+    """The training YAML ``train`` reads for ``env_id`` when no --config is
+    given (None: the TrainingConfig defaults), and a note saying which."""
+    from ballbot_drake.paths import CONFIGS_DIR
+
+    name = DEFAULT_CONFIGS.get(env_id)
+    if name is None:
+        return None, f"no --config: the built-in TrainingConfig defaults for '{env_id}'"
+    path = CONFIGS_DIR / name
+    if not path.is_file():
+        return None, (f"no --config: {path} not found (the package is not in a checkout of "
+                      f"the project), so the built-in TrainingConfig defaults for "
+                      f"'{env_id}'; give --config training/configs/{name} to use it")
+    return path, f"no --config: {path} for '{env_id}'"
+
 
 def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
@@ -31,10 +53,14 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         description="Train DDPG (see training/configs/*.yaml). Writes checkpoint.pt, "
                     "progress.csv, episodes.csv, learning_curve.png, policy.pt and "
                     "policy.json into --out.")
+    defaults = ", ".join(f"training/configs/{name} for {env}"
+                         for env, name in DEFAULT_CONFIGS.items())
     p.add_argument("--config", type=Path,
-                   help="training YAML (e.g. training/configs/paper.yaml); with --resume, "
-                        "defaults to the checkpoint's configuration")
-    p.add_argument("--env", help="gymnasium environment id (overrides the config's env_id)")
+                   help=f"training YAML; default: {defaults}, the built-in TrainingConfig "
+                        "defaults for any other --env (a note says which); with --resume, "
+                        "the checkpoint's configuration")
+    p.add_argument("--env", help="gymnasium environment id (overrides the config's env_id; "
+                                 f"without --config, default {DEFAULT_ENV})")
     p.add_argument("--steps", type=int, help="total environment steps (train.total_steps)")
     p.add_argument("--out", type=Path, required=True, help="run folder, e.g. runs/NAME")
     p.add_argument("--seed", type=int, help="train.seed")
@@ -103,8 +129,10 @@ def run_train(args) -> int:
     try:
         overrides = _overrides(args)
         if args.config is None and not args.resume:
-            raise ConfigError("give --config (e.g. training/configs/paper.yaml)")
-        if args.config is None:
+            path, note = default_config(args.env or DEFAULT_ENV)
+            print(f"ballbot train: note: {note}", file=sys.stderr)
+            config = load_training_config(path, overrides)
+        elif args.config is None:
             config = checkpoint_config(args.out)
             for name, value in overrides.items():
                 set_field(config, name, value)

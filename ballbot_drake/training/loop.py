@@ -27,9 +27,12 @@ one continues exactly as if it had not stopped.
 
 Ctrl-C: the loop finishes the environment step (and its updates) in hand,
 saves a checkpoint and raises KeyboardInterrupt (a second Ctrl-C stops at
-once).  That checkpoint, like the final one of a run whose last episode was
-cut by the step budget, is mid-episode: a run resumed from it starts a new
-episode (the next seed); the transitions already stored are kept.
+once).  The SIGINT handler that does this is put in place over any Python
+handler for the run and the previous one put back after it (``_StopRequest``);
+a process that ignores SIGINT keeps ignoring it.  That checkpoint, like the
+final one of a run whose last episode was cut by the step budget, is
+mid-episode: a run resumed from it starts a new episode (the next seed); the
+transitions already stored are kept.
 
 Evaluation is deterministic (no noise) on a fixed set of episodes, before
 the first step (the untrained actor, whose output is near zero: for a
@@ -396,30 +399,46 @@ def _check_resume_config(config: TrainingConfig, saved: TrainingConfig) -> None:
 
 
 class _StopRequest:
-    """Ctrl-C sets a flag that the loop checks between steps; a second one
-    raises KeyboardInterrupt at once.  Installed only in the main thread and
-    only over Python's default SIGINT handler."""
+    """Ctrl-C (SIGINT) while training: the first sets a flag that the loop
+    checks between steps; a second goes to the handler that was there before
+    (Python's default raises KeyboardInterrupt) and, if that one returns,
+    raises KeyboardInterrupt: a stop at once.
+
+    Installed in the main thread over whatever Python handler is there (the
+    default, a program's own, SIG_DFL), which ``restore`` puts back.  Not
+    where SIGINT is ignored (SIG_IGN: the process asked not to be stopped by
+    it, as a shell's background job is) or its handler was set outside Python
+    (it could not be put back)."""
 
     def __init__(self):
-        self.requested, self._old = False, None
+        self.requested = False
+        self._previous = None  # the handler to put back; None: not installed
 
     def install(self) -> None:
-        if (threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-            self._old = signal.signal(signal.SIGINT, self._handle)
+        if threading.current_thread() is not threading.main_thread():
+            return
+        previous = signal.getsignal(signal.SIGINT)
+        if previous is None or previous is signal.SIG_IGN:
+            return
+        signal.signal(signal.SIGINT, self._handle)
+        self._previous = previous
 
     def _handle(self, signum, frame):
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
+        if not self.requested:
+            self.requested = True
+            return
+        if callable(self._previous):  # not SIG_DFL
+            self._previous(signum, frame)
+        raise KeyboardInterrupt
 
     def check(self) -> None:
         if self.requested:
             raise KeyboardInterrupt
 
     def restore(self) -> None:
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 # --------------------------------------------------------------------------
