@@ -15,13 +15,8 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The demo's simulations preload tcmalloc where it is installed (Debian:
-# libtcmalloc-minimal4): Drake's contact step runs 20-30 % faster with it,
-# with the same results (ballbot_drake/allocator.py).  The tests do not.
-TCMALLOC = $(shell $(PYTHON) -c "import ctypes.util; print(ctypes.util.find_library('tcmalloc_minimal') or '')" 2>/dev/null)
-
 demo: $(STAMP)
-	LD_PRELOAD="$(TCMALLOC)$${LD_PRELOAD:+:$$LD_PRELOAD}" $(BIN)/ballbot demo --out demo_out
+	$(BIN)/ballbot demo --out demo_out
 
 lint: $(STAMP)
 	$(BIN)/python -m ruff check .

@@ -12,9 +12,11 @@ compares whole episodes).
 A library can take malloc's place only as a process starts, so this is for
 child processes: inside ``preloaded(name)``, processes started with spawn or
 exec preload the allocator (through ``LD_PRELOAD``); ``loaded()`` says which
-allocator a process runs with.  (The first process started that way also
-starts multiprocessing's resource tracker, which keeps the allocator for
-its life: harmless.)  For a process of your own, start it as
+allocator a process runs with.  The ``ballbot`` command restarts itself once
+with tcmalloc preloaded where it is installed (``reexec_with``; its pool
+workers inherit it); ``BALLBOT_MALLOC=system`` keeps the system's.  (The
+first process started that way also starts multiprocessing's resource
+tracker, which keeps the allocator for its life: harmless.)  For a process of your own, start it as
 ``LD_PRELOAD=libtcmalloc_minimal.so.4 ballbot ...``.
 """
 
@@ -93,3 +95,26 @@ def loaded() -> str:
         if hasattr(scope, symbol):
             return name
     return "system"
+
+
+MALLOC_ENV = "BALLBOT_MALLOC"  # "system" (or another name) for the ballbot command
+_REEXEC_MARK = "_BALLBOT_MALLOC_REEXEC"
+
+
+def reexec_with(name: str, argv: list[str]) -> None:
+    """Replaces this process by ``argv`` run with allocator ``name``
+    preloaded, unless it already runs with it, the library is not installed,
+    or this process is itself such a restart (then it returns)."""
+    check_name(name)
+    if name == "system" or loaded() == name or os.environ.get(_REEXEC_MARK):
+        return
+    lib = find_library(name)
+    if lib is None:
+        return
+    env = dict(os.environ)
+    before = env.get("LD_PRELOAD")
+    env["LD_PRELOAD"] = f"{lib}:{before}" if before else lib
+    env[_REEXEC_MARK] = "1"
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, argv, env)

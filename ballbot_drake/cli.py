@@ -262,6 +262,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if argv is None:  # the command itself: simulate with tcmalloc where installed
+        import os
+
+        from .allocator import MALLOC_ENV, reexec_with
+
+        choice = os.environ.get(MALLOC_ENV, "tcmalloc")
+        if choice not in ("system", "tcmalloc", "jemalloc"):
+            sys.stderr.write(f"ballbot: error: {MALLOC_ENV} must be system, tcmalloc or "
+                             f"jemalloc, got {choice!r}\n")
+            return EXIT_USAGE
+        reexec_with(choice, [sys.executable, "-m", "ballbot_drake", *sys.argv[1:]])
     try:
         return args.func(args)
     except _user_errors() as err:

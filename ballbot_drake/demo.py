@@ -91,7 +91,7 @@ def run_demo(args) -> int:
         "case": {"alpha_deg": alpha, "beta_deg": beta, "why": why,
                  "episodes": {n: e.summary() for n, e in episodes.items()}},
         "wall_s": round(time.perf_counter() - start, 1),
-        "malloc": loaded(),  # make demo preloads tcmalloc where installed (Makefile)
+        "malloc": loaded(),  # the ballbot command preloads tcmalloc where installed
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.json:

@@ -12,7 +12,9 @@
 Controllers: "passive" (drives off, zero torque), "lqr" (LQR alone),
 "compound" (LQR plus a residual: from ``policy`` when given, else from the
 exported "residual" input, the RL action in rad/s of virtual-wheel target
-speed, sagittal and coronal), and "external" (no LQR: the exported input
+speed, sagittal and coronal; either fades out near upright below
+``controller.residual_gate_deg``, see control/residual_gate.py), and
+"external" (no LQR: the exported input
 "virtual_wheel_target" [sagittal, coronal, yaw] in rad/s drives the motors,
 for a controller of your own; see examples/custom_controller.py).
 
@@ -33,7 +35,7 @@ from pydrake.systems.primitives import (
     MatrixGain,
 )
 
-from .control import MotorDrives, SampleAndHold, design_lqr, omni_jacobian
+from .control import GatedResidualHold, MotorDrives, SampleAndHold, design_lqr, omni_jacobian
 from .estimator import Estimator
 from .model import BallbotModel, add_ballbot
 from .params import Config
@@ -131,11 +133,14 @@ def add_controlled_ballbot(
             if policy is None:
                 # The action is held for one residual period, like the
                 # policy's output below, so gym and diagram rollouts match.
+                # It fades near upright like the policy's (control/residual_gate.py).
                 hold_residual = builder.AddNamedSystem(
-                    "residual_hold", SampleAndHold(config.controller.residual_period, 2)
-                )
+                    "residual_hold", GatedResidualHold(config.controller.residual_period,
+                                                       config.controller.residual_gate_deg))
+                builder.Connect(estimator.GetOutputPort("observation"),
+                                hold_residual.GetInputPort("observation"))
                 builder.Connect(hold_residual.get_output_port(), lift.get_input_port())
-                residual_input = hold_residual.get_input_port()
+                residual_input = hold_residual.GetInputPort("u")
             else:
                 from .policy import PolicySystem, load_policy
 

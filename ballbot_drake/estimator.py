@@ -7,9 +7,9 @@ body's x-z plane when the robot turns):
 - "planar_state" (8): the paper's state in the sagittal then the coronal
   plane, [theta, phi, theta', phi'] each, theta = ball position / R and
   phi = tilt - theta (the body's angle relative to the ball);
-- "tilt" (3): [tilt_x, tilt_y, beta], the body's tilt toward +x and toward +y
-  (angles of the body axis projected on the x-z and y-z planes) and the
-  inclination beta between the body axis and the vertical, in rad;
+- "tilt" (3): [tilt_x, tilt_y, beta]: the tilt vector (length beta, toward
+  where the body leans; ``tilt_vector``) in H, and the inclination beta
+  between the body axis and the vertical, in rad;
 - "observation" (7): the RL observation [tilt_x, tilt_y, tilt_x', tilt_y',
   z, ball_vx, ball_vy] in rad, rad/s, m and m/s (see ``OBSERVATION_NAMES``);
 - "ball_offset" (1): the distance between the body frame's origin and the
@@ -72,6 +72,37 @@ def inclination(R_WB: np.ndarray) -> float:
     return math.acos(max(-1.0, min(1.0, R_WB[2, 2])))
 
 
+def tilt_vector(bx: float, by: float, bz: float, bdx: float, bdy: float,
+                bdz: float) -> tuple[float, float, float, float]:
+    """The tilt as a horizontal vector and its rate, from the body axis b.
+
+    The tilt vector is beta (b_x, b_y) / |b_xy|: length beta, pointing where
+    the body leans.  It is the swing rotation's exponential coordinates
+    turned by 90 degrees, so it turns with the robot: the robot turned by
+    120 degrees has its tilt vector turned by 120 degrees, and the
+    controller sees the same problem in every direction.  (The projected
+    angles atan2(b_x, b_z), atan2(b_y, b_z) agree to first order but are
+    not a vector: at 12 degrees toward 45 degrees they read 8.55 each, at 12
+    toward 0 they read 12 and 0.)  Returns (tilt_x, tilt_y, rate_x, rate_y)
+    from b and its rate b' (unit b; b' perpendicular to b).
+
+    With rho = |b_xy| = sin(beta), tilt = f (b_x, b_y), f = beta / rho, and
+    tilt' = f b_xy' + f'(beta) beta' b_xy with beta' = -b_z' / rho, i.e.
+    tilt' = f b_xy' - g b_z' b_xy, g = (rho - beta b_z) / rho^3; near upright
+    both use their series (f = 1 + beta^2/6, g = 1/3 + 2 beta^2/15).
+    """
+    rho = math.sqrt(bx * bx + by * by)
+    beta = math.atan2(rho, bz)
+    if beta < 1e-4:
+        b2 = beta * beta
+        f = 1.0 + b2 / 6.0
+        g = 1.0 / 3.0 + 2.0 * b2 / 15.0
+    else:
+        f = beta / rho
+        g = (rho - beta * bz) / (rho * rho * rho)
+    return (f * bx, f * by, f * bdx - g * bdz * bx, f * bdy - g * bdz * by)
+
+
 def estimate(index: StateIndex, x: np.ndarray, ball_radius: float) -> dict:
     """Every quantity the estimator reports, from one plant state."""
     qw, qx, qy, qz = x[index.body_q:index.body_q + 4]
@@ -93,10 +124,7 @@ def estimate(index: StateIndex, x: np.ndarray, ball_radius: float) -> dict:
     bdx = wy * bz
     bdy = -wx * bz
     bdz = wx * by - wy * bx
-    tilt_x = math.atan2(bx, bz)
-    tilt_y = math.atan2(by, bz)
-    rate_x = (bz * bdx - bx * bdz) / (bx * bx + bz * bz)
-    rate_y = (bz * bdy - by * bdz) / (by * by + bz * bz)
+    tilt_x, tilt_y, rate_x, rate_y = tilt_vector(bx, by, bz, bdx, bdy, bdz)
     pb = index.ball_q + 4
     px_w, py_w, pz_ball = x[pb], x[pb + 1], x[pb + 2]
     vb = index.ball_v + 3

@@ -227,19 +227,15 @@ def symmetry_matrices(wheel_azimuths_deg) -> list[np.ndarray]:
 def transform_observations(obs: np.ndarray, G: np.ndarray) -> np.ndarray:
     """Normalised observations (N x 7) of the robot moved by G (exactly).
 
-    tan(tilt_x), tan(tilt_y) are the body axis' horizontal components over
-    its vertical one, a true vector; its rate is tilt_rate * (1 + tan^2);
-    the ball's velocity is a vector; the height is invariant.
+    The tilt (the estimator's tilt vector), its rate and the ball's velocity
+    are horizontal vectors and move by G; the height is invariant.
     """
     x = obs * OBSERVATION_SCALE
-    u = np.tan(x[:, 0:2])
-    u_dot = x[:, 2:4] * (1.0 + u * u)
-    u2, u2_dot, v2 = u @ G.T, u_dot @ G.T, x[:, 5:7] @ G.T
     out = np.empty_like(x)
-    out[:, 0:2] = np.arctan(u2)
-    out[:, 2:4] = u2_dot / (1.0 + u2 * u2)
+    out[:, 0:2] = x[:, 0:2] @ G.T
+    out[:, 2:4] = x[:, 2:4] @ G.T
     out[:, 4] = x[:, 4]
-    out[:, 5:7] = v2
+    out[:, 5:7] = x[:, 5:7] @ G.T
     return out / OBSERVATION_SCALE
 
 

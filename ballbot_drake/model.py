@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import (
+    AddCompliantHydroelasticPropertiesForHalfSpace,
     AddContactMaterial,
     AddRigidHydroelasticProperties,
     Box,
@@ -141,7 +142,11 @@ def _add_floor(plant: MultibodyPlant, config: Config) -> None:
         _partner_friction(contact.floor_dynamic_friction, ball_mu[1]),
     )
     props = ProximityProperties()
-    AddRigidHydroelasticProperties(props)
+    if contact.ball_floor_contact == "compliant_floor":
+        AddCompliantHydroelasticPropertiesForHalfSpace(
+            config.robot.ball_radius, contact.ball_hydroelastic_modulus, props)
+    else:
+        AddRigidHydroelasticProperties(props)
     AddContactMaterial(
         dissipation=contact.hunt_crossley_dissipation,
         point_stiffness=2 * contact.point_contact_stiffness,

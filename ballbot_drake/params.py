@@ -65,7 +65,7 @@ class RobotParams:
     # aluminium double omniwheel weighs about 0.3 kg].
     omniwheel_mass: float = 0.30  # kg [assumption]
     roller_rows: int = 2  # [assumption] a double-row omniwheel
-    rollers_per_row: int = 5  # [assumption] see README, "The model"
+    rollers_per_row: int = 3  # [assumption] see README, "The model"
     roller_row_offset: float = 0.009  # m, each row from the wheel plane
     roller_mass: float = 0.012  # kg each [assumption: rubber-coated roller]
     # Fraction of the angular pitch of one row that a roller covers; the other
@@ -82,13 +82,23 @@ class RobotParams:
 class ContactParams:
     """Time step, contact model and surface properties."""
 
-    time_step: float = 0.005  # s; see README, "Time step"
-    discrete_contact_approximation: str = "lagged"
+    time_step: float = 0.002  # s; converged at the recovery edge: docs/time_step.md
+    discrete_contact_approximation: str = "similar"  # docs/time_step.md
     # SAP's near-rigid regime (Drake's default 1.0); see README, "Time step".
     sap_near_rigid_threshold: float = 1.0
     # Ball-floor: a compliant hydroelastic ball on a rigid floor.
     ball_hydroelastic_modulus: float = 2.0e7  # Pa [assumption] ~1.5 mm sink
-    ball_resolution_hint: float = 0.04  # m, tetrahedral mesh of the ball
+    ball_resolution_hint: float = 0.01  # m, tetrahedral mesh of the ball
+    # The ball-floor contact (docs/time_step.md measures the three):
+    # "compliant_ball": hydroelastic, the pressure field in the ball's
+    # tetrahedral mesh; "compliant_floor": hydroelastic, a soft half space
+    # (slab as thick as the ball's radius: the same pressure law) under a
+    # rigid ball (a triangle surface mesh); "point": point contact.
+    ball_floor_contact: str = "compliant_ball"
+    # Turn the ball's mesh so that its (1, 1, 1) axis points up: Drake's
+    # sphere meshes have a cube's symmetry, which then includes the robot's
+    # 120-degree turns, so the model is exactly three-fold symmetric.
+    ball_mesh_diagonal_up: bool = True
     hunt_crossley_dissipation: float = 2.0  # s/m [assumption]
     floor_static_friction: float = 0.9  # [assumption] rubber on floor
     floor_dynamic_friction: float = 0.8  # [assumption]
@@ -156,6 +166,11 @@ class ControllerParams:
     # The residual (the RL action, or the trained policy) is held this long:
     # one gym step.
     residual_period: float = 0.02  # s (50 Hz) [assumption]
+    # Below this inclination the residual fades out, (beta / gate)^2, so the
+    # compound controller rests like the LQR (control/residual_gate.py); 0:
+    # off, the paper's compound controller [ours: the LQR alone recovers
+    # from 5 deg in every direction with a wide margin].
+    residual_gate_deg: float = 5.0  # deg
     # Viscous damping of the planar model [assumption: small, identified
     # from the 3-D plant's rolling resistance; see tests].
     mu_theta: float = 0.05  # N m s/rad, ball-floor
@@ -208,6 +223,7 @@ class Config:
 
 
 _APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
+_BALL_FLOOR = ("compliant_ball", "compliant_floor", "point")
 _SATURATIONS = ("per_motor", "common_scale")
 
 
@@ -325,6 +341,10 @@ def validate(config: Config) -> Config:
              "contact.discrete_contact_approximation",
              f"must be one of {_APPROXIMATIONS}, got "
              f"{c.discrete_contact_approximation!r}")
+    _require(c.ball_floor_contact in _BALL_FLOOR, "contact.ball_floor_contact",
+             f"must be one of {_BALL_FLOOR}, got {c.ball_floor_contact!r}")
+    _require(0 <= k.residual_gate_deg < 45, "controller.residual_gate_deg",
+             f"must lie in [0, 45) degrees, got {k.residual_gate_deg}")
     _require(c.time_step <= 0.02, "contact.time_step",
              f"must be at most 0.02 s, got {c.time_step}")
     _require(m.gear_efficiency <= 1, "motor.gear_efficiency",

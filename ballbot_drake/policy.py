@@ -12,6 +12,7 @@ in training and inside the diagram.
 import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from .control.residual_gate import residual_gate
 from .estimator import OBSERVATION_NAMES
 from .params import Config
 from .training.policy_io import Policy, PolicyFileError, load_policy
@@ -47,7 +48,8 @@ class PolicySystem(LeafSystem):
     (2, rad/s).  Every ``controller.residual_period`` it runs the actor on the
     normalised observation and holds the scaled action, sampling with an
     unrestricted update so that the plant sees the new residual at once (as
-    in a gym step, see ``control.sample_hold``).  A non-finite action stops
+    in a gym step, see ``control.sample_hold``); the residual fades out
+    near upright (``control.residual_gate``, as in training).  A non-finite action stops
     the simulation (``failed`` is then True) and the residual is set to zero.
     """
 
@@ -60,6 +62,7 @@ class PolicySystem(LeafSystem):
                                   "ballbot residual has 2 (sagittal, coronal)")
         self.policy = policy
         self._scale = residual_scale(config)
+        self._gate_deg = config.controller.residual_gate_deg
         self.failed = False
         self._obs = self.DeclareVectorInputPort("observation", len(OBSERVATION_NAMES))
         self._held = self.DeclareDiscreteState(2)
@@ -75,11 +78,13 @@ class PolicySystem(LeafSystem):
         return self.policy.act(normalize_observation(observation))
 
     def _update(self, context, state):
-        action = self.action(self._obs.Eval(context))
+        observation = self._obs.Eval(context)
+        action = self.action(observation)
         held = state.get_mutable_discrete_state(self._held)
         if not np.all(np.isfinite(action)):
             self.failed = True
             held.set_value(np.zeros(2))
             return EventStatus.ReachedTermination(self, "the policy gave a non-finite action")
-        held.set_value(self._scale * np.asarray(action, dtype=float))
+        gain = self._scale * residual_gate(observation, self._gate_deg)
+        held.set_value(gain * np.asarray(action, dtype=float))
         return EventStatus.Succeeded()

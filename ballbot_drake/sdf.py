@@ -253,6 +253,20 @@ def _visual(name: str, geometry: str, rgba, pose: str | None = None) -> str:
 """
 
 
+def _diagonal_up() -> np.ndarray:
+    """The ball mesh's pose in the ball: its (1, 1, 1) axis up, then turned
+    45 degrees about z.  Drake's sphere meshes have a cube's symmetry; so
+    placed, it includes the robot's: the turns by 120 degrees about z and
+    the mirrors through the planes at azimuth 30, 90 and 150 degrees, those
+    of the wheels at 90, 210 and 330 (tests/test_model.py)."""
+    a = np.array([1.0, -1.0, 0.0]) / math.sqrt(2.0)  # (1, 1, 1) x z, normalised
+    t = math.acos(1.0 / math.sqrt(3.0))
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    up = np.eye(3) + math.sin(t) * K + (1 - math.cos(t)) * K @ K
+    c = s = math.sqrt(0.5)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ up
+
+
 def _rot_x(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
@@ -264,6 +278,13 @@ def ball_link(config: Config) -> str:
     R = robot.ball_radius
     k2 = _fmt(2 * contact.point_contact_stiffness)
     mu_s, mu_d = _fmt(contact.roller_static_friction), _fmt(contact.roller_dynamic_friction)
+    if contact.ball_floor_contact == "compliant_ball":
+        hydro = (f"<drake:compliant_hydroelastic/>\n          <drake:hydroelastic_modulus>"
+                 f"{_fmt(contact.ball_hydroelastic_modulus)}</drake:hydroelastic_modulus>")
+    elif contact.ball_floor_contact == "compliant_floor":
+        hydro = "<drake:rigid_hydroelastic/>"
+    else:
+        hydro = ""
     out = [f"""    <link name="ball">
       <pose>0 0 {_fmt(R)} 0 0 0</pose>
 {_inertial(robot.ball_mass, (robot.ball_inertia,) * 3)}"""]
@@ -275,11 +296,13 @@ def ball_link(config: Config) -> str:
             f"ball_band_{j}",
             f"<cylinder><radius>{_fmt(R * 1.004)}</radius><length>0.012</length></cylinder>",
             (0.95, 0.95, 0.9, 1.0), _pose((0, 0, 0), R_band)))
-    out.append(f"""      <collision name="ball_collision">
+    pose = ""
+    if contact.ball_mesh_diagonal_up:
+        pose = f"\n        <pose>{_pose((0, 0, 0), _diagonal_up())}</pose>"
+    out.append(f"""      <collision name="ball_collision">{pose}
         <geometry><sphere><radius>{_fmt(R)}</radius></sphere></geometry>
         <drake:proximity_properties>
-          <drake:compliant_hydroelastic/>
-          <drake:hydroelastic_modulus>{_fmt(contact.ball_hydroelastic_modulus)}</drake:hydroelastic_modulus>
+          {hydro}
           <drake:mesh_resolution_hint>{_fmt(contact.ball_resolution_hint)}</drake:mesh_resolution_hint>
           <drake:hunt_crossley_dissipation>{_fmt(contact.hunt_crossley_dissipation)}</drake:hunt_crossley_dissipation>
           <drake:point_contact_stiffness>{k2}</drake:point_contact_stiffness>

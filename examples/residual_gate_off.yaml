@@ -1,0 +1,6 @@
+# The paper's compound controller: LQR plus the raw residual, without the
+# gate that fades the residual out near upright (controller.residual_gate_deg,
+# ballbot_drake/control/residual_gate.py).  Use with any command's --config,
+# or as a training run's env_config.
+controller:
+  residual_gate_deg: 0.0
