@@ -29,3 +29,16 @@ diagrams: $(STAMP)
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache
+
+# The documentation site: installs the docs tools (pyproject's `docs` extra)
+# into the same .venv and builds site/ with warnings as errors.  The diagram
+# page is rendered from the real Drake diagrams at build time
+# (docs/hooks/diagrams.py, into build/docs/diagrams); it needs Graphviz's dot.
+DOCS_STAMP := $(VENV)/.installed-docs
+.PHONY: docs
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
