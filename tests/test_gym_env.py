@@ -148,12 +148,13 @@ def test_symmetry_transforms_are_a_group_and_match_the_dynamics(env):
         back = transform_observations(transform_observations(obs, G), G.T)
         np.testing.assert_allclose(back, obs, atol=1e-9)
     # The robot moved by a symmetry behaves as the symmetry says: LQR alone
-    # from alpha and from alpha + 120 deg (rotation), and from alpha mirrored
-    # through wheel 0's direction (90 deg). The mirror is exact; the rotations
-    # are not, because the ball's tetrahedral mesh has no 3-fold symmetry: at
-    # the default resolution they differ by ~0.2 deg after 0.5 s, and refining
-    # the mesh shrinks that (~0.03 deg at 0.02 m). A wrong transform would be
-    # off by degrees (the wrong rotation sense gives ~10 deg here).
+    # from alpha and from alpha + 120 and + 240 deg (rotations), and from
+    # alpha mirrored through wheel 0's direction (90 deg).  The model has the
+    # robot's symmetry exactly (the ball mesh's cube symmetry is turned to
+    # hold it: contact.ball_mesh_diagonal_up), so all agree to rounding
+    # (measured 7e-8 deg); with the mesh in Drake's default pose the
+    # rotations are off (a wrong transform would be off by degrees: the
+    # wrong rotation sense gives ~10 deg here).
     def tilt_errors_deg(env):
         def rollout(alpha):
             o, _ = env.reset(options={"alpha_deg": alpha, "beta_deg": 6.0})
@@ -172,16 +173,13 @@ def test_symmetry_transforms_are_a_group_and_match_the_dynamics(env):
         return errs
 
     rot120, rot240, mirror = tilt_errors_deg(env)
-    assert mirror < 1e-5, mirror
-    assert max(rot120, rot240) < 0.3, (rot120, rot240)
+    assert max(rot120, rot240, mirror) < 1e-5, (rot120, rot240, mirror)
     config = load_config()
-    config.contact.ball_resolution_hint = 0.02
-    fine = BallbotRecoveryEnv(config)
-    fine_rot120, fine_rot240, fine_mirror = tilt_errors_deg(fine)
-    fine.close()
-    assert fine_mirror < 1e-5, fine_mirror
-    assert max(fine_rot120, fine_rot240) < 0.25 * max(rot120, rot240), (
-        fine_rot120, fine_rot240, rot120, rot240)
+    config.contact.ball_mesh_diagonal_up = False
+    plain = BallbotRecoveryEnv(config)
+    plain_rot120, plain_rot240, _ = tilt_errors_deg(plain)
+    plain.close()
+    assert min(plain_rot120, plain_rot240) > 1e-3, (plain_rot120, plain_rot240)
 
 
 def test_augmented_minibatches(env):
