@@ -471,3 +471,63 @@ def load_map(out_dir) -> MapResult:
     rows = json.loads((out_dir / "cells.json").read_text())
     cells = [CellResult(**{k: v for k, v in r.items() if k != "recovered"}) for r in rows]
     return MapResult(spec, cells)
+
+
+# --- the LQR against the compound controller ------------------------------------------
+
+def compare_maps(config: Config, grid: Grid, duration_s: float, policy_path, out_dir, *,
+                 folder: Callable[[str], str] = lambda name: name,
+                 workers: int | None = None, backend: str = "process",
+                 ray_address: str | None = None,
+                 progress: bool = True) -> tuple[dict[str, "MapResult"], dict]:
+    """The LQR and the compound controller (``policy_path``) mapped on one
+    grid, each into ``out_dir / folder(name)`` (name "lqr", "compound"), as
+    ``run_map`` does; returns the two maps by name and their
+    ``comparison_summary``.  (The comparison figure is
+    ``plots.plot_comparison(maps["lqr"], maps["compound"], path)``.)"""
+    out_dir = Path(out_dir)
+    specs = {"lqr": make_spec(config, "lqr", grid, duration_s),
+             "compound": make_spec(config, "compound", grid, duration_s, policy_path)}
+    maps = {name: run_map(config, spec, out_dir / folder(name), workers=workers,
+                          backend=backend, ray_address=ray_address, progress=progress)
+            for name, spec in specs.items()}
+    return maps, comparison_summary(maps["lqr"], maps["compound"])
+
+
+def comparison_summary(lqr: "MapResult", compound: "MapResult") -> dict:
+    """Both summaries, the area ratio compound/LQR (None when the LQR recovers
+    nothing), and the cells only one of them recovers."""
+    a, b = lqr.recovered_grid(), compound.recovered_grid()
+    s_l, s_c = lqr.summary(), compound.summary()
+    area_l = s_l["recovered_area_deg2"]
+    grid = lqr.grid
+    only_c = [(grid.alphas[i], grid.betas[j]) for i, j in zip(*(b & ~a).nonzero())]
+    return {
+        "lqr": s_l,
+        "compound": s_c,
+        "area_ratio": (s_c["recovered_area_deg2"] / area_l) if area_l > 0 else None,
+        "only_compound": int((b & ~a).sum()),
+        "only_lqr": int((a & ~b).sum()),
+        "only_compound_cells": only_c,
+    }
+
+
+PAPER_CASE = (210.0, 7.5)  # (alpha, beta) in degrees: the paper's example of figures 7 and 9
+
+
+def pick_case(comparison: dict) -> tuple[tuple[float, float], str]:
+    """A tilt only the compound controller recovers (from ``comparison_summary``):
+    the one nearest the paper's, and why it was chosen; the paper's own when
+    there is none."""
+    cells = comparison["only_compound_cells"]
+    if not cells:
+        return PAPER_CASE, ("no cell where only the compound controller recovers: showing "
+                            "the paper's case")
+
+    def distance(cell):
+        a, b = cell
+        da = min(abs(a - PAPER_CASE[0]), 360 - abs(a - PAPER_CASE[0]))
+        return (b - PAPER_CASE[1]) ** 2 + (da / 30.0) ** 2
+
+    best = min(cells, key=distance)
+    return (float(best[0]), float(best[1])), "the LQR falls and the compound controller recovers"

@@ -1,8 +1,10 @@
 """The ``ballbot`` command: outputs of simulate, and one-line errors."""
 
+import ast
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -89,3 +91,74 @@ def test_design_json():
     assert proc.returncode == 0, proc.stderr
     design = json.loads(proc.stdout)
     assert len(design["K"][0]) == 4 and all(p[0] < 0 for p in design["closed_loop_poles"])
+
+
+# --- the import graph ---------------------------------------------------------------
+
+PACKAGE = Path(__file__).resolve().parents[1] / "ballbot_drake"
+CORE = ("params", "model", "sdf", "control", "estimator", "planar", "diagram", "recovery",
+        "sweep", "gym_env", "policy")
+
+
+def import_graph(root: Path = PACKAGE) -> dict[str, set[str]]:
+    """Module -> the package's modules it imports (anywhere in it, lazy
+    imports in functions included), from each file's syntax tree.  ``from A
+    import B`` counts as importing A and, where B is a module, A.B; the
+    parent packages Python imports on the way are not counted."""
+    files = {}
+    for path in sorted(root.rglob("*.py")):
+        parts = list(path.relative_to(root.parent).with_suffix("").parts)
+        is_package = parts[-1] == "__init__"
+        files[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
+    graph = {}
+    for name, (path, is_package) in files.items():
+        package = name if is_package else name.rpartition(".")[0]
+        targets = set()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                targets.update(alias.name for alias in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    parent = package.split(".")[:len(package.split(".")) - node.level + 1]
+                    base = ".".join(parent + ([node.module] if node.module else []))
+                targets.add(base)
+                targets.update(f"{base}.{alias.name}" for alias in node.names)
+        graph[name] = {t for t in targets if t in files and t != name}
+    return graph
+
+
+def is_cli(module: str) -> bool:
+    return (module in ("ballbot_drake.cli", "ballbot_drake.__main__",
+                       "ballbot_drake.training.cli")
+            or module.startswith("ballbot_drake.cli."))
+
+
+def is_core(module: str) -> bool:
+    return any(module == f"ballbot_drake.{c}" or module.startswith(f"ballbot_drake.{c}.")
+               for c in CORE)
+
+
+def reachable(graph: dict[str, set[str]], start: str) -> set[str]:
+    seen, todo = set(), [start]
+    while todo:
+        for target in graph[todo.pop()] - seen:
+            seen.add(target)
+            todo.append(target)
+    return seen
+
+
+def test_the_command_line_modules_import_no_circle_and_the_core_no_cli():
+    graph = import_graph()
+    cli = sorted(m for m in graph if is_cli(m))
+    assert "ballbot_drake.cli.common" in cli and "ballbot_drake.cli.train" in cli
+    circles = [m for m in cli if m in reachable({k: v & set(cli) for k, v in graph.items()}, m)]
+    assert not circles, f"command-line modules in an import circle: {circles}"
+    core = sorted(m for m in graph if is_core(m))
+    assert "ballbot_drake.sweep" in core and "ballbot_drake.control.lqr" in core
+    bad = {m: sorted(t for t in reachable(graph, m) if is_cli(t)) for m in core}
+    assert not {m: t for m, t in bad.items() if t}, "the core imports the CLI"
+    # Each command module imports the shared helpers and the library, no other command.
+    for m in cli:
+        if m.startswith("ballbot_drake.cli.") and m != "ballbot_drake.cli.common":
+            assert graph[m] & set(cli) <= {"ballbot_drake.cli", "ballbot_drake.cli.common"}, m

@@ -1,197 +1,27 @@
-"""The ``train`` and ``evaluate`` subcommands.
+"""``python -m ballbot_drake.training.cli train|evaluate ...``: the ``train``
+and ``evaluate`` subcommands alone.
 
-The project's main CLI adds them with::
-
-    from ballbot_drake.training.cli import add_train_parser, add_evaluate_parser
-    add_train_parser(subparsers)      # sets func=run_train
-    add_evaluate_parser(subparsers)   # sets func=run_evaluate
-    ...
-    args = parser.parse_args(argv)
-    return args.func(args)            # an exit code
-
-and ``python -m ballbot_drake.training.cli train|evaluate ...`` works alone.
+They live in ``ballbot_drake/cli/train.py`` with the other commands (the
+``ballbot`` command adds them with ``add_train_parser`` and
+``add_evaluate_parser``); this module runs them without the rest and keeps
+the names it used to define importable from here.
 
 Exit codes: 0 done, 2 a problem with the input (config, env id, checkpoint,
 policy file), 130 interrupted by Ctrl-C (after saving a checkpoint).
 """
 
 import argparse
-import json
 import sys
-from pathlib import Path
 
-from pydrake.common.yaml import yaml_load
-
-from ballbot_drake.params import ConfigError
-
-# ``train`` without --config (and without --resume): the configuration for its
-# environment, in training/configs/ (found as ballbot_drake/paths.py says);
-# any other environment gets the TrainingConfig defaults.
-DEFAULT_CONFIGS = {"Pendulum-v1": "pendulum.yaml", "BallbotRecovery-v0": "paper.yaml"}
-DEFAULT_ENV = "BallbotRecovery-v0"  # TrainingConfig's env_id
-
-
-def default_config(env_id: str) -> tuple[Path | None, str]:
-    """The training YAML ``train`` reads for ``env_id`` when no --config is
-    given (None: the TrainingConfig defaults), and a note saying which."""
-    from ballbot_drake.paths import CONFIGS_DIR
-
-    name = DEFAULT_CONFIGS.get(env_id)
-    if name is None:
-        return None, f"no --config: the built-in TrainingConfig defaults for '{env_id}'"
-    path = CONFIGS_DIR / name
-    if not path.is_file():
-        return None, (f"no --config: {path} not found (the package is not in a checkout of "
-                      f"the project), so the built-in TrainingConfig defaults for "
-                      f"'{env_id}'; give --config training/configs/{name} to use it")
-    return path, f"no --config: {path} for '{env_id}'"
-
-
-def add_train_parser(subparsers) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "train", help="train DDPG on a gymnasium environment",
-        description="Train DDPG (see training/configs/*.yaml). Writes checkpoint.pt, "
-                    "progress.csv, episodes.csv, learning_curve.png, policy.pt and "
-                    "policy.json into --out.")
-    defaults = ", ".join(f"training/configs/{name} for {env}"
-                         for env, name in DEFAULT_CONFIGS.items())
-    p.add_argument("--config", type=Path,
-                   help=f"training YAML; default: {defaults}, the built-in TrainingConfig "
-                        "defaults for any other --env (a note says which); with --resume, "
-                        "the checkpoint's configuration")
-    p.add_argument("--env", help="gymnasium environment id (overrides the config's env_id; "
-                                 f"without --config, default {DEFAULT_ENV})")
-    p.add_argument("--steps", type=int, help="total environment steps (train.total_steps)")
-    p.add_argument("--out", type=Path, required=True, help="run folder, e.g. runs/NAME")
-    p.add_argument("--seed", type=int, help="train.seed")
-    p.add_argument("--resume", action="store_true",
-                   help="continue OUT/checkpoint.pt up to --steps in total")
-    p.add_argument("--force", action="store_true",
-                   help="overwrite a run folder that already holds a checkpoint")
-    p.add_argument("--eval-every", type=int, help="train.eval_every (env steps)")
-    p.add_argument("--eval-episodes", type=int, help="train.eval_episodes")
-    p.add_argument("--checkpoint-every", type=int, help="train.checkpoint_every (env steps)")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override any config field, e.g. --set ddpg.learning_starts=100 "
-                        "(repeatable; VALUE is YAML)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=run_train)
-    return p
-
-
-def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "evaluate", help="run a saved policy deterministically",
-        description="Run N deterministic episodes of a saved policy (reset seeds S..S+N-1) "
-                    "and print the mean and std of the return.")
-    p.add_argument("--env", help="gymnasium environment id (default: the policy's env_id)")
-    p.add_argument("--policy", type=Path, required=True, help="policy.pt file")
-    p.add_argument("--episodes", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run_evaluate)
-    return p
-
-
-def _error(command: str, message) -> int:
-    print(f"ballbot {command}: error: {message}", file=sys.stderr)
-    return 2
-
-
-def _overrides(args) -> dict:
-    overrides = {}
-    for item in args.set:
-        name, sep, text = item.partition("=")
-        if not sep or not name.strip():
-            raise ConfigError(f"--set expects FIELD=VALUE, got {item!r}")
-        try:
-            value = yaml_load(data=f"value: {text}")["value"]
-        except Exception:
-            raise ConfigError(f"--set {name}: cannot read {text!r} as a YAML value") from None
-        overrides[name.strip()] = value
-    for flag, name in (("env", "env_id"), ("steps", "train.total_steps"),
-                       ("seed", "train.seed"), ("eval_every", "train.eval_every"),
-                       ("eval_episodes", "train.eval_episodes"),
-                       ("checkpoint_every", "train.checkpoint_every")):
-        if getattr(args, flag) is not None:
-            overrides[name] = getattr(args, flag)
-    return overrides
-
-
-def run_train(args) -> int:
-    from ballbot_drake.training.config import (
-        load_training_config,
-        set_field,
-        validate_training_config,
-    )
-    from ballbot_drake.training.loop import TrainingError, checkpoint_config, train
-
-    try:
-        overrides = _overrides(args)
-        if args.config is None and not args.resume:
-            path, note = default_config(args.env or DEFAULT_ENV)
-            print(f"ballbot train: note: {note}", file=sys.stderr)
-            config = load_training_config(path, overrides)
-        elif args.config is None:
-            config = checkpoint_config(args.out)
-            for name, value in overrides.items():
-                set_field(config, name, value)
-            validate_training_config(config)
-        else:
-            config = load_training_config(args.config, overrides)
-        result = train(config, args.out, resume=args.resume, force=args.force,
-                       progress=not args.no_progress)
-    except (ConfigError, TrainingError) as err:
-        return _error("train", err)
-    except KeyboardInterrupt:
-        return 130
-    summary = result.final_eval.summary() if result.final_eval else "no evaluation"
-    print(f"trained {result.steps} steps ({result.episodes} episodes) in "
-          f"{result.wall_time:.0f} s; final evaluation: {summary}; policy: {result.policy_path}")
-    return 0
-
-
-def run_evaluate(args) -> int:
-    from ballbot_drake.training.loop import TrainingError, evaluate, make_env
-    from ballbot_drake.training.policy_io import PolicyFileError, load_policy
-
-    if args.episodes < 1:
-        return _error("evaluate", f"--episodes must be at least 1, got {args.episodes}")
-    try:
-        policy = load_policy(args.policy)
-        env_id = args.env or policy.env_id
-        if not env_id:
-            raise TrainingError("the policy names no environment; give --env")
-        env = make_env(env_id)
-        policy.check_observation_size(env.observation_space.shape[0])
-        if env.action_space.shape[0] != policy.act_dim:
-            raise PolicyFileError(f"policy gives actions of size {policy.act_dim}, "
-                                  f"environment '{env_id}' takes {env.action_space.shape[0]}")
-    except (PolicyFileError, TrainingError) as err:
-        return _error("evaluate", err)
-    try:
-        episodes = [(args.seed + i, None) for i in range(args.episodes)]
-        result = evaluate(policy.act, env, episodes)
-    finally:
-        env.close()
-    if args.json:
-        print(json.dumps({
-            "env": env_id, "policy": str(args.policy), "episodes": args.episodes,
-            "seed": args.seed, "mean_return": result.mean_return,
-            "std_return": result.std_return, "recovered_fraction": result.recovered_fraction,
-            "nonfinite_episodes": result.nonfinite_episodes, "returns": result.returns,
-        }))
-    else:
-        last = args.seed + args.episodes - 1
-        text = (f"{env_id}, {args.policy}: {args.episodes} episodes (seeds {args.seed}..{last}):"
-                f" mean return {result.mean_return:.2f}, std {result.std_return:.2f}")
-        if result.recovered_fraction is not None:
-            text += f", recovered {result.recovered_fraction:.0%}"
-        if result.nonfinite_episodes:
-            text += (f"; {result.nonfinite_episodes} episode(s) ended by a non-finite action "
-                     "(counted as failed)")
-        print(text)
-    return 0
+from ballbot_drake.cli.train import (  # noqa: F401  (the names this module held)
+    DEFAULT_CONFIGS,
+    DEFAULT_ENV,
+    add_evaluate_parser,
+    add_train_parser,
+    default_config,
+    run_evaluate,
+    run_train,
+)
 
 
 def main(argv=None) -> int:

@@ -9,67 +9,60 @@
 3. a summary table on stdout (and summary.json).
 """
 
+import argparse
 import json
 import time
 from pathlib import Path
 
-from .allocator import loaded
+from .common import (
+    add_backend_options,
+    add_config_option,
+    add_grid_options,
+    backend_from,
+    config_from,
+    duration_from,
+    grid_from,
+    policy_path_from,
+    print_map_summary,
+)
 
-PAPER_CASE = (210.0, 7.5)
+# The help text: the docstring above, less its first line (none under python -OO).
+DESCRIPTION = __doc__.split("\n", 1)[1].strip() if __doc__ else None
 
 
 def add_demo_parser(subparsers) -> None:
-    from .cli import _add_config
-    from .sweep_cli import _add_backend, _add_grid
-
     p = subparsers.add_parser(
         "demo", help="the main job: maps, comparison, time figures, replays",
-        description=__doc__.split("\n", 1)[1].strip() if __doc__ else None,
-        formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", type=Path,
                    help="policy file (default: the shipped training/policies/compound_ddpg.pt)")
-    _add_grid(p, alpha_step=30.0, beta_max=21.0, beta_step=1.5)
-    _add_backend(p)
+    add_grid_options(p, alpha_step=30.0, beta_max=21.0, beta_step=1.5)
+    add_backend_options(p)
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
-    _add_config(p)
+    add_config_option(p)
     p.set_defaults(func=run_demo)
 
 
-def pick_case(comparison: dict) -> tuple[tuple[float, float], str]:
-    """A tilt only the compound controller recovers: the one nearest the paper's."""
-    cells = comparison["only_compound_cells"]
-    if not cells:
-        return PAPER_CASE, ("no cell where only the compound controller recovers: showing "
-                            "the paper's case")
-
-    def distance(cell):
-        a, b = cell
-        da = min(abs(a - PAPER_CASE[0]), 360 - abs(a - PAPER_CASE[0]))
-        return (b - PAPER_CASE[1]) ** 2 + (da / 30.0) ** 2
-
-    best = min(cells, key=distance)
-    return (float(best[0]), float(best[1])), "the LQR falls and the compound controller recovers"
-
-
 def run_demo(args) -> int:
-    from .cli import _load_config
-    from .plots import plot_recovery, plot_time_figures
-    from .policy import load_policy
-    from .recovery import replay_html
-    from .sweep_cli import _duration, _grid, compare_maps, print_summary, resolve_policy
+    from ..allocator import loaded
+    from ..plots import plot_comparison, plot_recovery, plot_time_figures
+    from ..policy import load_policy
+    from ..recovery import replay_html
+    from ..sweep import compare_maps, pick_case
 
     start = time.perf_counter()
-    config = _load_config(args)
+    config = config_from(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    policy_path = resolve_policy(args.policy)
-    grid = _grid(args)
-    duration = _duration(args, config)
+    policy_path = policy_path_from(args.policy)
+    grid = grid_from(args)
+    duration = duration_from(args, config)
     print(f"ballbot demo: {len(grid.cells())} tilts x 2 controllers, {duration:g} s each; "
           f"policy {policy_path}", flush=True)
-    maps, comparison = compare_maps(config, args, grid, duration, policy_path, out,
-                                    folder=lambda name: f"map_{name}")
+    maps, comparison = compare_maps(config, grid, duration, policy_path, out,
+                                    folder=lambda name: f"map_{name}", **backend_from(args))
+    plot_comparison(maps["lqr"], maps["compound"], out / "comparison.png")
 
     (alpha, beta), why = pick_case(comparison)
     print(f"time figures at alpha {alpha:g}, beta {beta:g} deg: {why}", flush=True)
@@ -112,7 +105,7 @@ def run_demo(args) -> int:
     print(f"area ratio compound/LQR: {ratio:.2f}" if ratio is not None else
           "area ratio: LQR recovers nothing")
     for name in ("lqr", "compound"):
-        print_summary(maps[name].summary())
+        print_map_summary(maps[name].summary())
     print(f"\nwrote {out}/: comparison.png, time_figures.png, recovery_lqr.png, "
           f"recovery_compound.png, replay_lqr.html, replay_compound.html, map_lqr/, "
           f"map_compound/, summary.json  ({summary['wall_s']:.0f} s, malloc: "

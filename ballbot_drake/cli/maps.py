@@ -1,0 +1,90 @@
+"""``ballbot recovery-map`` (the initial tilts one controller recovers from)
+and ``ballbot compare`` (the LQR and the compound controller on one grid).
+
+The maps themselves are ``sweep.run_map`` and ``sweep.compare_maps``; this
+module reads the options and prints the summaries.
+"""
+
+import json
+from pathlib import Path
+
+from .common import (
+    add_backend_options,
+    add_config_option,
+    add_grid_options,
+    backend_from,
+    config_from,
+    duration_from,
+    grid_from,
+    policy_path_from,
+    print_map_summary,
+)
+
+
+def add_maps_parsers(subparsers) -> None:
+    """recovery-map, then compare."""
+    p = subparsers.add_parser(
+        "recovery-map", help="map the initial tilts a controller recovers from",
+        description="Run one episode per initial tilt (alpha over [0, 360) by alpha-step, "
+                    "beta over (0, beta-max] by beta-step) and write cells.csv, cells.json, "
+                    "summary.json and recovery_map.png (the paper's polar figure) into "
+                    "--out. An interrupted map resumes from --out/cells.jsonl.")
+    p.add_argument("--controller", choices=("lqr", "compound"), default="lqr",
+                   help="the controller to map (default: %(default)s)")
+    p.add_argument("--policy", type=Path, help="policy file for --controller compound")
+    add_grid_options(p)
+    add_backend_options(p)
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_config_option(p)
+    p.set_defaults(func=run_recovery_map)
+
+    p = subparsers.add_parser(
+        "compare", help="map LQR and compound on the same grid, side by side",
+        description="Map the LQR and the compound controller on the same grid (into "
+                    "--out/lqr and --out/compound), draw both maps and the cells only one of "
+                    "them recovers (comparison.png), and print the area ratio.")
+    p.add_argument("--policy", type=Path,
+                   help="policy file (default: the shipped training/policies/compound_ddpg.pt)")
+    add_grid_options(p)
+    add_backend_options(p)
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--json", action="store_true", help="print both summaries as JSON")
+    add_config_option(p)
+    p.set_defaults(func=run_compare)
+
+
+def run_recovery_map(args) -> int:
+    from ..sweep import make_spec, run_map
+
+    config = config_from(args)
+    spec = make_spec(config, args.controller, grid_from(args), duration_from(args, config),
+                     args.policy)
+    result = run_map(config, spec, args.out, **backend_from(args))
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print_map_summary(summary)
+        print(f"wrote {args.out}/recovery_map.png, cells.csv, cells.json, summary.json")
+    return 0
+
+
+def run_compare(args) -> int:
+    from ..plots import plot_comparison
+    from ..sweep import compare_maps
+
+    config = config_from(args)
+    maps, out = compare_maps(config, grid_from(args), duration_from(args, config),
+                             policy_path_from(args.policy), args.out, **backend_from(args))
+    plot_comparison(maps["lqr"], maps["compound"], args.out / "comparison.png")
+    (args.out / "comparison.json").write_text(json.dumps(out, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for name in ("lqr", "compound"):
+            print_map_summary(out[name])
+        print(f"area ratio compound/LQR: {out['area_ratio']:.2f}; cells only the compound "
+              f"recovers: {out['only_compound']}, only the LQR: {out['only_lqr']}")
+        print(f"wrote {args.out}/comparison.png")
+    return 0

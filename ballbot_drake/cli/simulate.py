@@ -1,0 +1,94 @@
+"""``ballbot simulate``: one recovery from an initial tilt (JSON summary,
+time plot, HTML replay)."""
+
+import json
+from pathlib import Path
+
+from .common import UserError, add_config_option, config_from, number_arg
+
+
+def add_simulate_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "simulate", help="simulate one recovery from an initial tilt",
+        description="Tilt the settled robot by BETA toward ALPHA (zero velocity), simulate, "
+                    "and judge the outcome. Writes recovery.png (tilt and motor speeds "
+                    "against time), replay.html (a self-contained Meshcat replay) and "
+                    "result.json into --out.")
+    p.add_argument("--controller", choices=("passive", "lqr", "compound"), default="lqr",
+                   help="passive: drives off; lqr: the balance LQR; compound: LQR plus "
+                        "the DDPG residual (default: %(default)s)")
+    p.add_argument("--policy", type=Path,
+                   help="policy file for --controller compound (default: the shipped "
+                        "training/policies/compound_ddpg.pt)")
+    p.add_argument("--alpha", type=number_arg("alpha"), default=0.0,
+                   help="tilt direction in degrees from world +x about +z (default: 0)")
+    p.add_argument("--beta", type=number_arg("beta"), required=True,
+                   help="initial inclination in degrees, 0 to 60")
+    p.add_argument("--duration", type=number_arg("duration"), default=None,
+                   help="simulated seconds (default: episode.duration of the config)")
+    p.add_argument("--out", type=Path, help="folder for recovery.png, replay.html, result.json")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
+    p.add_argument("--plot-horizon", type=number_arg("plot horizon"), default=None,
+                   help="seconds shown in recovery.png (default: the whole episode)")
+    add_config_option(p)
+    p.set_defaults(func=run_simulate)
+
+
+def compound_policy(controller: str, policy: Path | None):
+    """The loaded policy of --policy for --controller compound (the shipped one
+    without --policy); None for the other controllers, which take no --policy."""
+    from ..paths import DEFAULT_POLICY
+
+    if controller != "compound":
+        if policy is not None:
+            raise UserError("--policy is only used with --controller compound")
+        return None
+    if policy is None:
+        if not DEFAULT_POLICY.is_file():
+            raise UserError(f"the compound controller needs --policy (no shipped policy "
+                            f"at {DEFAULT_POLICY})")
+        policy = DEFAULT_POLICY
+    if not Path(policy).is_file():
+        raise UserError(f"policy file not found: {policy}")
+    from ..policy import load_policy
+
+    return load_policy(policy)
+
+
+def run_simulate(args) -> int:
+    from ..recovery import EpisodeRunner, check_episode_args, replay_html
+
+    config = config_from(args)
+    duration = config.episode.duration if args.duration is None else args.duration
+    check_episode_args(args.controller, args.alpha, args.beta, duration)
+    policy = compound_policy(args.controller, args.policy)
+    html = None
+    if args.out is not None and not args.no_replay:
+        result, html = replay_html(config, args.controller, args.alpha, args.beta, duration,
+                                   policy)
+    else:
+        runner = EpisodeRunner(config, args.controller, policy)
+        result = runner.run(args.alpha, args.beta, duration)
+    summary = result.summary()
+    if args.out is not None:
+        from ..plots import plot_recovery
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        plot_recovery(result, args.out / "recovery.png", horizon=args.plot_horizon)
+        if html is not None:
+            (args.out / "replay.html").write_text(html)
+        (args.out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        outcome = "recovered" if result.recovered else (
+            f"fell ({result.fall_reason}) at {result.fall_time_s:.2f} s" if result.fell
+            else "did not settle")
+        print(f"{args.controller}: alpha {args.alpha:g} deg, beta {args.beta:g} deg -> "
+              f"{outcome}; max tilt {result.max_tilt_deg:.2f} deg, final "
+              f"{result.final_tilt_deg:.2f} deg; {result.real_time_factor:.1f}x real time")
+        if args.out is not None:
+            print(f"wrote {args.out}/recovery.png, result.json"
+                  + ("" if html is None else ", replay.html"))
+    return 0

@@ -1,0 +1,101 @@
+"""The environments of a training run: ``make_env`` (gymnasium.make with clear
+errors for what DDPG cannot use, optionally in a child process) and the
+training and evaluation pair ``train`` builds from a TrainingConfig."""
+
+import gymnasium as gym
+import numpy as np
+
+from ballbot_drake.params import ConfigError, load_config
+from ballbot_drake.training.config import TrainingConfig
+from ballbot_drake.training.errors import TrainingError
+from ballbot_drake.training.remote_env import SubprocessEnv, allowed_cpus
+from ballbot_drake.typed_yaml import short_error
+
+
+def make_env(env_id: str, env_config: str = "", remote: bool = False,
+             cpu: int | None = None, allocator: str = "system") -> gym.Env:
+    """gymnasium.make(env_id), with a clear TrainingError for what DDPG cannot use.
+
+    ``env_config``: a project parameter file for the Ballbot envs ("" = defaults).
+    ``remote``: build it in a child process (``SubprocessEnv``, for
+    ``train.async_env``), kept on CPU ``cpu`` if given, with malloc
+    ``allocator`` (``train.env_allocator``).
+    """
+    kwargs = {}
+    if env_config:
+        if not env_id.startswith("Ballbot"):
+            raise TrainingError(f"env_config is for the Ballbot environments, not '{env_id}'")
+        kwargs["config"] = env_config
+    if env_id.startswith("Ballbot"):
+        try:
+            import ballbot_drake.gym_env  # noqa: F401  (registers the Ballbot envs)
+        except Exception as err:
+            raise TrainingError(
+                f"environment '{env_id}' needs ballbot_drake.gym_env, which failed to "
+                f"import ({type(err).__name__}: {short_error(err)})") from None
+    try:
+        if remote:
+            gym.spec(env_id)  # an unknown id fails here, before a process starts
+            if env_config:
+                load_config(env_config)
+            env = SubprocessEnv(env_id, cpu=cpu, allocator=allocator, **kwargs)
+        else:
+            env = gym.make(env_id, **kwargs)
+    except ConfigError as err:
+        raise TrainingError(f"env_config: {short_error(err)}") from None
+    except gym.error.Error as err:
+        raise TrainingError(f"unknown environment id '{env_id}' ({short_error(err)})") from None
+    try:
+        check_spaces(env, env_id)
+    except TrainingError:
+        env.close()
+        raise
+    return env
+
+
+def check_spaces(env: gym.Env, env_id: str = "") -> None:
+    name = f"environment '{env_id}'" if env_id else "the environment"
+    act, obs = env.action_space, env.observation_space
+    if not isinstance(act, gym.spaces.Box):
+        raise TrainingError(f"{name} has a {type(act).__name__} action space; DDPG needs a Box")
+    if not (np.all(np.isfinite(act.low)) and np.all(np.isfinite(act.high))):
+        raise TrainingError(f"{name} has an unbounded action space; DDPG needs finite bounds")
+    if len(act.shape) != 1:
+        raise TrainingError(f"{name} has actions of shape {act.shape}; DDPG needs a vector")
+    if not isinstance(obs, gym.spaces.Box) or len(obs.shape) != 1:
+        raise TrainingError(f"{name} needs a 1-D Box observation space, got {obs}")
+
+
+def env_attr(env: gym.Env, name: str):
+    """An attribute of the env or of one of its wrappers, or None."""
+    try:
+        return env.get_wrapper_attr(name)
+    except AttributeError:
+        return None
+
+
+def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]:
+    """The environment to train in (in its own process with ``train.async_env``),
+    a separate one to evaluate in, and the CPU for the loop itself.
+
+    ``train.pin_cpus`` (with async_env, two or more CPUs allowed): the env's
+    process on the last allowed CPU, the loop on the first (None: not pinned).
+    """
+    t = config.train
+    cpus = sorted(allowed_cpus()) if t.async_env and t.pin_cpus else []
+    env_cpu, loop_cpu = (cpus[-1], cpus[0]) if len(cpus) >= 2 else (None, None)
+    env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu,
+                   allocator=t.env_allocator)
+    eval_env = make_env(config.env_id, config.env_config)
+    return env, eval_env, loop_cpu
+
+
+def symmetry_augmentation(config: TrainingConfig, env: gym.Env):
+    """The env's ``augment_batch`` for ``ddpg.symmetry_augmentation`` (None when off)."""
+    if not config.ddpg.symmetry_augmentation:
+        return None
+    augment = env_attr(env, "augment_batch")
+    if augment is None:
+        raise TrainingError(f"ddpg.symmetry_augmentation: environment '{config.env_id}' "
+                            "offers no augment_batch")
+    return augment
