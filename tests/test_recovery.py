@@ -75,24 +75,39 @@ def test_near_upright_the_3d_loop_follows_the_planar_linear_loop(config, runner)
 
 
 @pytest.fixture(scope="module")
-def reference_runner(runner):
-    return runner("lqr", time_step=0.001)
+def reference_runner(runner, config):
+    """The reference of docs/time_step.md: a plant step 4 times finer."""
+    return runner("lqr", time_step=config.contact.time_step / 4)
 
 
-def test_time_step_convergence_outcomes(reference_runner, runner):
-    """Outcomes on a coarse grid agree with a 1 ms reference.
+# Cells at the recovery edge (docs/time_step.md): the LQR recovers from 8 deg
+# toward alpha 0 and from 12 toward 30, and falls from 10 and 14 (at 10
+# toward 0 the ball is pushed out of the wheels).  At the old 5 ms default
+# the robot "recovers" from (0, 10): the edge 2 deg too far out.
+EDGE_CELLS = ((0.0, 8.0), (0.0, 10.0), (30.0, 12.0), (30.0, 14.0))
 
-    The grid spans tilts inside and well beyond the recovery edge (8 to 12
-    degrees at 1 ms, 12 at 5 ms); at the edge itself the 5 ms step is not
-    converged and recovers up to two 2-degree cells further (README, "Time
-    step and speed").
-    """
+
+def test_time_step_convergence_outcomes_at_the_edge(reference_runner, runner):
+    """At the edge the default step gives the outcomes of the 4x finer one."""
     default = runner("lqr")
-    for alpha in (0.0, 30.0, 90.0):
-        for beta in (4.0, 7.0, 16.0, 22.0):
-            ref = reference_runner.run(alpha, beta, 3.0)
-            ours = default.run(alpha, beta, 3.0)
-            assert ours.recovered == ref.recovered, (alpha, beta, ours.summary())
+    refs = [reference_runner.run(alpha, beta, 5.0) for alpha, beta in EDGE_CELLS]
+    assert [ref.recovered for ref in refs] == [True, False, True, False]
+    for (alpha, beta), ref in zip(EDGE_CELLS, refs):
+        ours = default.run(alpha, beta, 5.0)
+        assert ours.recovered == ref.recovered, (alpha, beta, ours.summary(), ref.summary())
+
+
+def test_edges_agree_in_directions_120_degrees_apart(runner):
+    """Three-fold symmetry at the edge: toward alpha, alpha + 120 and + 240
+    the LQR recovers from the same tilts (8, 12) and falls from the same
+    (10, 14); the mirror through a wheel (alpha 60 for 0) too."""
+    lqr = runner("lqr")
+    for alpha, beta in EDGE_CELLS:
+        outcomes = {turn: lqr.run(alpha + turn, beta, 5.0).recovered for turn in (120.0, 240.0)}
+        outcomes[0.0] = lqr.run(alpha, beta, 5.0).recovered
+        if alpha == 0.0:
+            outcomes["mirror"] = lqr.run(60.0, beta, 5.0).recovered
+        assert len(set(outcomes.values())) == 1, (alpha, beta, outcomes)
 
 
 def test_time_step_convergence_trajectory(reference_runner, runner):
@@ -103,15 +118,11 @@ def test_time_step_convergence_trajectory(reference_runner, runner):
         n = min(len(ref.time), len(ours.time))
         error = np.degrees(np.hypot(ref.tilt_x[:n] - ours.tilt_x[:n],
                                     ref.tilt_y[:n] - ours.tilt_y[:n]))
-        # Measured: 0.42 deg at most (alpha 0, t = 0.09 s), in the first
-        # 0.1 s, while the drives saturate and the roller-ball contacts
-        # (about 40-60 Hz) are resolved less well at 5 ms than at 1 ms (the
-        # 1 ms run itself differs from 0.5 ms by 0.18 deg there); 0.17 deg at
-        # most after 0.2 s.  (0.28 deg before the holds' one-step latency was
-        # fixed: the delay had hidden part of the gap.)  0.5 deg is a tenth
-        # of the initial tilt and half the report map's 1-degree beta step.
-        assert error.max() < 0.5, error.max()
-        assert error[ours.time[:n] > 0.2].max() < 0.2, error[ours.time[:n] > 0.2].max()
+        # Measured against 0.5 ms: 0.19 deg at most (alpha 0, t = 0.13 s,
+        # while the drives saturate), 0.10 deg after 0.2 s.  The old 5 ms
+        # default: 0.58 and 0.25 deg.
+        assert error.max() < 0.3, error.max()
+        assert error[ours.time[:n] > 0.2].max() < 0.15, error[ours.time[:n] > 0.2].max()
 
 
 def test_fall_detector_gives_the_numpy_formulas_answers_at_their_edges():
