@@ -168,9 +168,10 @@ class ControllerParams:
     residual_period: float = 0.02  # s (50 Hz) [assumption]
     # Below this inclination the residual fades out, (beta / gate)^2, so the
     # compound controller rests like the LQR (control/residual_gate.py); 0:
-    # off, the paper's compound controller [ours: the LQR alone recovers
-    # from 5 deg in every direction with a wide margin].
-    residual_gate_deg: float = 5.0  # deg
+    # off, the paper's compound controller [ours: 5 deg left the residual
+    # too little to learn from (the policy only reached the LQR's score in
+    # 40k steps), 2 deg keeps the recovery and rests; docs/results.md].
+    residual_gate_deg: float = 2.0  # deg
     # Viscous damping of the planar model [assumption: small, identified
     # from the 3-D plant's rolling resistance; see tests].
     mu_theta: float = 0.05  # N m s/rad, ball-floor
