@@ -13,7 +13,7 @@
   state is tilt and tilt rate in both planes and z; we add the ball's
   velocity, the one part of the LQR's state missing from the paper's
   observation, so the residual can tell a ball already rolling under the
-  body from one at rest (README);
+  body from one at rest (docs/gym.md);
 - reward: -|beta| + c, beta in rad, c = 0.7 (the paper's);
 - terminated on a fall (beta past the fall angle, or the ball out of the
   wheels, or a non-finite action); truncated at the episode's duration, or

@@ -65,7 +65,7 @@ class RobotParams:
     # aluminium double omniwheel weighs about 0.3 kg].
     omniwheel_mass: float = 0.30  # kg [assumption]
     roller_rows: int = 2  # [assumption] a double-row omniwheel
-    rollers_per_row: int = 3  # [assumption] see README, "The model"
+    rollers_per_row: int = 3  # [assumption] see docs/model.md
     roller_row_offset: float = 0.009  # m, each row from the wheel plane
     roller_mass: float = 0.012  # kg each [assumption: rubber-coated roller]
     # Fraction of the angular pitch of one row that a roller covers; the other
@@ -74,7 +74,7 @@ class RobotParams:
     roller_radius: float = 0.012  # m at the roller's middle [assumption]
     # Each roller's contact surface is the sphere that osculates the wheel's
     # rim at the roller: centred on the roller's spin axis, this far from
-    # the hub centre (see README, "The model"); smaller is smoother.
+    # the hub centre (see docs/model.md); smaller is smoother.
     roller_contact_offset: float = 0.002  # m [our modelling choice]
 
 
@@ -84,7 +84,7 @@ class ContactParams:
 
     time_step: float = 0.002  # s; converged at the recovery edge: docs/time_step.md
     discrete_contact_approximation: str = "similar"  # docs/time_step.md
-    # SAP's near-rigid regime (Drake's default 1.0); see README, "Time step".
+    # SAP's near-rigid regime (Drake's default 1.0); see docs/time_step.md.
     sap_near_rigid_threshold: float = 1.0
     # Ball-floor: a compliant hydroelastic ball on a rigid floor.
     ball_hydroelastic_modulus: float = 2.0e7  # Pa [assumption] ~1.5 mm sink
@@ -102,14 +102,14 @@ class ContactParams:
     hunt_crossley_dissipation: float = 2.0  # s/m [assumption]
     floor_static_friction: float = 0.9  # [assumption] rubber on floor
     floor_dynamic_friction: float = 0.8  # [assumption]
-    # Roller-ball: point contact against the compliant ball (see README).
+    # Roller-ball: point contact against the compliant ball (docs/model.md).
     roller_static_friction: float = 0.9  # [assumption] rubber on rubber
     roller_dynamic_friction: float = 0.8  # [assumption]
     point_contact_stiffness: float = 2.0e5  # N/m, roller-ball [assumption]
     # Viscous friction of a roller's bearing [assumption: a bushing under
     # ~50 N with friction 0.1 on a 2 mm axle gives ~0.01 N m at 10 rad/s].
     # It also tames the rollers' very light spin, which otherwise makes the
-    # result depend on the time step (see README, "Time step").
+    # result depend on the time step (see docs/time_step.md).
     roller_joint_damping: float = 1.0e-3  # N m s/rad
 
 
@@ -201,7 +201,7 @@ class GymParams:
     # paper sets the action's amplitude to "approximately the max speed that
     # the motor will reach" in the task: LQR recoveries at the edge of the
     # LQR's area (11 deg) reach 14-18 rad/s at the motors, 19-24 rad/s in
-    # virtual-wheel terms (README, "The gym adapter").
+    # virtual-wheel terms (docs/gym.md).
     action_amplitude: float = 20.0
     # Initial tilt at reset: alpha uniform in [0, 360), beta uniform in
     # [min, max] degrees [assumption: around the LQR's recovery edge].

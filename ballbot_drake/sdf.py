@@ -17,14 +17,14 @@ Geometry (body frame B: origin at the ball centre, z along the body axis):
   rows of ``rollers_per_row`` passive rollers, the rows ``roller_row_offset``
   to either side of the wheel plane and staggered by a fraction of a pitch.
 
-The rollers' contact model (see README, "The model"): a roller k at angle
+The rollers' contact model (see docs/model.md): a roller k at angle
 g_k on its hub spins about the tangent t_k.  Its contact surface is the
 sphere of radius r_w - e centred on the hub's radius at angle g_k, a
 distance e (``roller_contact_offset``) from the hub centre, and the roller's
 spin axis is the tangent through that centre.  So (1) the sphere touches the
 ball exactly where the wheel's rim does when the roller faces the ball, (2)
 the rim radius seen by the ball stays within e (1 + e / (r_w - e)) p^2 / 2 of
-r_w, p the half-pitch between rollers (0.07 mm by default), (3) spinning the
+r_w, p the half-pitch between rollers (0.28 mm by default), (3) spinning the
 roller moves its surface along the axle, the omniwheel's free direction, and
 does not change its geometry, and (4) sphere-sphere contact is exact and
 cheap in Drake.  The roller's visual barrel is drawn on the hub where the

@@ -1,16 +1,16 @@
 """Is the plant step converged at the recovery edge?  Maps at several steps.
 
-    python benchmarks/edge_convergence.py [--steps 0.005 0.001 0.0005] [--compound]
+    python benchmarks/edge_convergence.py [--steps S ...] [--compound] [--config FILE]
         [--alpha-step 30 --beta-max 18 --beta-step 2] [--workers N] [--out DIR]
 
 Maps the LQR (and with --compound also the shipped compound policy) on one
-grid at each plant step and prints, for each, the recovered cells, the area
-and the recovery edge by direction, then every step against the finest: the
-cells whose outcome differs and why the finer step's episode fell there.
-The README's "Time step and speed" quotes its run with --compound (about 12
-minutes on 2 cores) and the compound at 0.25 ms (--steps 0.0005 0.00025
---compound, about 15 more).  With --out the maps
-are kept (and a killed run resumes from them); without, they go to a
+grid at each plant step (default: the configuration's step and a reference
+4 times finer) and prints, for each, the recovered cells, the area and the
+recovery edge by direction, then every step against the finest: the cells
+whose outcome differs and why the finer step's episode fell there, and
+whether the coarsest step is within 2 cells of the reference for each
+controller (the project's criterion, docs/time_step.md).  With --out the
+maps are kept (and a killed run resumes from them); without, they go to a
 temporary folder.
 """
 
@@ -27,8 +27,9 @@ from ballbot_drake.sweep import Grid, make_spec, run_map
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=float, nargs="+", default=[0.005, 0.001, 0.0005],
-                        help="plant time steps in seconds (default: 0.005 0.001 0.0005)")
+    parser.add_argument("--steps", type=float, nargs="+",
+                        help="plant time steps in seconds (default: the config's and 4x finer)")
+    parser.add_argument("--config", help="a parameter YAML (default: the defaults)")
     parser.add_argument("--compound", action="store_true",
                         help="also map the shipped compound policy")
     parser.add_argument("--alpha-step", type=float, default=30.0)
@@ -38,6 +39,9 @@ def main() -> None:
                         help="parallel workers (default: one a core)")
     parser.add_argument("--out", type=Path, help="keep the maps here (default: a temporary folder)")
     args = parser.parse_args()
+    base = load_config(args.config)
+    if args.steps is None:
+        args.steps = [base.contact.time_step, base.contact.time_step / 4]
     if any(not (0 < s <= 0.02) for s in args.steps):
         parser.error("each step must lie in (0, 0.02] seconds")
     grid = Grid(args.alpha_step, args.beta_max, args.beta_step)
@@ -48,7 +52,6 @@ def main() -> None:
         root = args.out or Path(tmp)
         maps = {}
         for step in steps:
-            base = load_config()
             config = dataclasses.replace(
                 base, contact=dataclasses.replace(base.contact, time_step=step))
             for name in controllers:
@@ -77,6 +80,9 @@ def main() -> None:
             print(f"  {name:<8} {step * 1e3:>5g} ms against {finest * 1e3:g} ms: {len(differ)} "
                   f"cells differ ({len(only_coarse)} recovered only at {step * 1e3:g} ms; "
                   f"how those fall at {finest * 1e3:g} ms: {dict(reasons)})")
+            if step == steps[0] and len(steps) > 1:
+                verdict = "within" if len(differ) <= 2 else "NOT within"
+                print(f"  {name:<8} {step * 1e3:g} ms is {verdict} 2 cells of the reference")
 
 
 if __name__ == "__main__":

@@ -2,11 +2,16 @@
 
     python benchmarks/sim_speed.py [--repeats 3] [--alpha 210 --beta 7.5]
 
-Prints, for the default configuration (5 ms step) and for a 1 ms step, the
-real-time factor of the bare diagram from ``build_diagram`` (what a user
-simulates) and of ``EpisodeRunner`` (adds the fall monitor and the loggers
-used by maps and plots), best and median of the repeats, on one core.
-Target (issue): at least 10x real time at the default configuration.
+Prints, side by side in one run, for the default configuration and for the
+old model (the project's earlier default: 5 ms "lagged", 5 rollers a row,
+the 0.04 m ball mesh in Drake's pose) at 5 ms and at 1 ms, the real-time
+factor of the bare diagram from ``build_diagram`` (what a user simulates)
+and of ``EpisodeRunner`` (adds the fall monitor and the loggers used by maps
+and plots), best and median of the repeats, on one core.  Run it as
+``ballbot`` runs, with tcmalloc preloaded where installed
+(``LD_PRELOAD=libtcmalloc_minimal.so.4 python benchmarks/sim_speed.py``),
+or without to see the system's malloc; it prints which.  Target (issue):
+6x real time at the default, moonshot 10x.
 """
 
 import argparse
@@ -72,15 +77,22 @@ def main():
           f"{args.duration:g} s simulated, {args.repeats} repeats, one core")
     print(f"{'time step':>10} {'what':>14} {'RTF best':>9} {'RTF median':>11} "
           f"{'ms/step':>8} {'final beta':>11}")
-    for step in (None, 0.001):
+    from ballbot_drake.allocator import loaded
+
+    print(f"malloc: {loaded()}")
+    for name, step in (("default", None), ("old model", 0.005), ("old model", 0.001)):
         config = load_config()
-        if step is not None:
-            config.contact.time_step = step
+        if name == "old model":
+            c = config.contact
+            c.time_step, c.discrete_contact_approximation = step, "lagged"
+            c.ball_resolution_hint, c.ball_mesh_diagonal_up = 0.04, False
+            config.robot.rollers_per_row = 5
         h = config.contact.time_step
+        print(name)
         for what, fn in (("build_diagram", time_bare), ("EpisodeRunner", time_runner)):
             walls, final = fn(config, args.alpha, args.beta, args.duration, args.repeats)
             best, median = min(walls), statistics.median(walls)
-            print(f"{h * 1000:>8.0f}ms {what:>14} {args.duration / best:>9.1f} "
+            print(f"{h * 1000:>8g}ms {what:>14} {args.duration / best:>9.1f} "
                   f"{args.duration / median:>11.1f} {best / (args.duration / h) * 1e3:>8.3f} "
                   f"{final:>10.2f}d")
 

@@ -39,8 +39,8 @@ def test_map_saved_policy(tmp_path, random_policy):
     assert "compound" in out and (tmp_path / "map" / "comparison.png").is_file()
 
 
-@pytest.mark.parametrize("name, step", [("time_step_1ms.yaml", 0.001),
-                                        ("time_step_0p5ms.yaml", 0.0005)])
+@pytest.mark.parametrize("name, step", [("reference_step.yaml", 0.0005),
+                                        ("old_model_5ms.yaml", 0.005)])
 def test_time_step_configs_load(name, step):
     from ballbot_drake.params import load_config
 

@@ -191,7 +191,6 @@ def test_augmented_minibatches(env):
     assert o2.shape == obs.shape and np.all(np.abs(a2) <= 1.0)
     # Invariants survive: the height, and the tilt's magnitude.
     np.testing.assert_allclose(o2[:, 4], obs[:, 4], rtol=1e-6)
-    np.testing.assert_allclose(np.hypot(np.tan(0.2 * o2[:, 0]), np.tan(0.2 * o2[:, 1])),
-                               np.hypot(np.tan(0.2 * obs[:, 0]), np.tan(0.2 * obs[:, 1])),
+    np.testing.assert_allclose(np.hypot(o2[:, 0], o2[:, 1]), np.hypot(obs[:, 0], obs[:, 1]),
                                rtol=1e-5)
     assert not np.allclose(o2, obs)

@@ -8,7 +8,11 @@ unrestricted update too, simultaneous with the holds', and reads the previous
 sample, one plant step of latency.
 """
 
+import copy
+import math
+
 import numpy as np
+import pytest
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.multibody.tree import PrismaticJoint, SpatialInertia, UnitInertia
 from pydrake.systems.analysis import Simulator
@@ -47,14 +51,20 @@ def test_a_sample_acts_from_the_step_it_is_taken(config):
     np.testing.assert_allclose(speeds, [h, 2 * h, 3 * h], rtol=1e-12)
 
 
-def _velocities_after_one_step(config, controller, residual=None, policy=None):
-    """All plant velocities after the first plant step from the settled robot."""
+def _velocities_after_one_step(config, controller, residual=None, policy=None, beta=0.0,
+                               gate_deg=0.0):
+    """All plant velocities after the first plant step from the settled robot
+    tilted by beta toward alpha 0.  The residual gate is off unless
+    ``gate_deg`` is given (upright it would close; tilted, the drives
+    saturate and a residual changes nothing at once)."""
+    config = copy.deepcopy(config)
+    config.controller.residual_gate_deg = gate_deg
     diagram = build_diagram(config, controller, policy=policy)
     plant = diagram.GetSubsystemByName("plant")
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     apply_initial_tilt(plant, plant.GetMyMutableContextFromRoot(context),
-                       settled_state(config), 0.0, 0.0)
+                       settled_state(config), 0.0, beta)
     if residual is not None:
         diagram.GetInputPort("residual").FixValue(context, residual)
     simulator.Initialize()
@@ -68,6 +78,23 @@ def test_the_residual_reaches_the_robot_in_the_first_plant_step(config):
     at_rest = _velocities_after_one_step(config, "compound", residual=np.zeros(2))
     pushed = _velocities_after_one_step(config, "compound", residual=np.array([5.0, 0.0]))
     assert np.abs(pushed - at_rest).max() > 1e-3
+
+
+def test_the_residual_gate_silences_the_residual_upright(config):
+    """Upright the gate is closed: the same residual changes nothing; at half
+    the gate's angle a quarter of it passes."""
+    gate = config.controller.residual_gate_deg
+    at_rest = _velocities_after_one_step(config, "compound", residual=np.zeros(2),
+                                         gate_deg=gate)
+    pushed = _velocities_after_one_step(config, "compound", residual=np.array([5.0, 0.0]),
+                                        gate_deg=gate)
+    np.testing.assert_array_equal(pushed, at_rest)
+    from ballbot_drake.control import residual_gate
+
+    half = math.radians(config.controller.residual_gate_deg / 2)
+    assert residual_gate([half, 0.0], config.controller.residual_gate_deg) == pytest.approx(0.25)
+    assert residual_gate([0.3, 0.4], config.controller.residual_gate_deg) == 1.0
+    assert residual_gate([0.0, 0.0], 0.0) == 1.0  # gate off: the paper's compound
 
 
 def test_the_policy_acts_in_the_first_plant_step(config, tmp_path, random_policy):

@@ -56,8 +56,9 @@ def test_wheel_geometry(config):
     # The rows are staggered: no two rollers share an angle.
     angles = sorted(round(math.degrees(r.angle), 6) for r in layout)
     assert len(set(angles)) == len(angles)
-    # The rolling radius varies by about 0.1 mm as contact passes between rollers.
-    assert sdf.rim_radius_variation(robot) < 1.5e-4
+    # The rolling radius varies by 0.28 mm (0.5 %) as contact passes between
+    # rollers with 3 a row (0.07 mm with 5).
+    assert sdf.rim_radius_variation(robot) < 3e-4
 
 
 def test_mass_properties_match_rezero(config):
@@ -130,22 +131,28 @@ def test_ball_alone_rests_still(config):
     assert 0.0002 < R - p1[2] < 0.004
 
 
-def test_ball_alone_rolls_straight_and_slows_gently(config):
+def test_ball_alone_rolls_straight_and_slows_gently_in_every_direction(config):
     from pydrake.multibody.math import SpatialVelocity
 
-    builder = DiagramBuilder()
-    plant, _, ball = add_ball_alone(builder, config)
-    simulator = Simulator(builder.Build())
-    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    R = config.robot.ball_radius
-    plant.SetFreeBodyPose(context, ball, RigidTransform([0.0, 0.0, R]))
-    simulator.AdvanceTo(0.5)
-    speed = 0.5
-    plant.SetFreeBodySpatialVelocity(context, ball,
-                                     SpatialVelocity([0, speed / R, 0], [speed, 0, 0]))
-    simulator.AdvanceTo(1.5)
-    v = plant.EvalBodySpatialVelocityInWorld(context, ball).translational()
+    R, speed = config.robot.ball_radius, 0.5
+    along = []
+    for heading in (0.0, 30.0, 45.0, 90.0):
+        builder = DiagramBuilder()
+        plant, _, ball = add_ball_alone(builder, config)
+        simulator = Simulator(builder.Build())
+        context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+        plant.SetFreeBodyPose(context, ball, RigidTransform([0.0, 0.0, R]))
+        simulator.AdvanceTo(0.5)
+        d = np.array([math.cos(math.radians(heading)), math.sin(math.radians(heading)), 0.0])
+        plant.SetFreeBodySpatialVelocity(
+            context, ball, SpatialVelocity(np.cross([0.0, 0.0, 1.0], d) * speed / R, speed * d))
+        simulator.AdvanceTo(1.5)
+        v = plant.EvalBodySpatialVelocityInWorld(context, ball).translational()
+        along.append(v @ d)
+        # It keeps its line (measured: 3e-5 m/s sideways at most, at 0 deg).
+        assert abs(np.cross(d, v)[2]) < 1e-3, heading
     # Rolling resistance of about 1 % of its weight: 0.5 m/s loses < 0.2 m/s
-    # in a second, and it keeps its line.
-    assert 0.3 < v[0] < speed
-    assert abs(v[1]) < 1e-6
+    # in a second, the same in every direction (measured 0.4482-0.4483 m/s;
+    # the 0.04 m mesh in Drake's pose rolled 0.5 % farther one way than another).
+    assert all(0.3 < a < speed for a in along), along
+    assert max(along) - min(along) < 1e-3, along

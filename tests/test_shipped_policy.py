@@ -24,7 +24,8 @@ def test_metadata_is_complete(meta):
                   "final_evaluation", "lqr", "compound", "only_compound_cells"):
         assert field in meta, field
     assert meta["training_config"]["train"]["seed"] == meta["seed"]
-    assert meta["training_config"]["train"]["total_steps"] == meta["steps"]
+    # The best evaluated actor of its run (best_policy.pt), at or before its end.
+    assert meta["steps"] <= meta["training_config"]["train"]["total_steps"]
     assert len(meta["git_commit"]) == 40
     # The report grid's numbers are consistent with each other.
     grid = meta["report_grid"]
@@ -108,3 +109,21 @@ def test_compound_keeps_what_the_lqr_recovers(runner):
     compound = runner("compound", policy=POLICY)
     for alpha, beta in ((90.0, 8.0), (255.0, 10.0)):
         assert compound.run(alpha, beta).recovered, (alpha, beta)
+
+
+@pytest.mark.parametrize("alpha, beta", [(250.0, 8.0), (40.0, 10.0), (310.0, 11.0)])
+def test_compound_comes_to_rest_after_a_recovery(runner, alpha, beta):
+    """From 10 s to 30 s after a recovery the compound controller rests like
+    the LQR: tilt at most 0.3 deg, the ball at most 0.03 m/s (directions
+    off the evaluation and report grids).  Without the residual gate the
+    policy trained without it wanders by about 3 deg, the ball rolling at
+    0.4 m/s (docs/results.md)."""
+    import numpy as np
+
+    result = runner("compound", policy=POLICY).run(alpha, beta, 30.0)
+    assert result.recovered, result.summary()
+    traj = result.trajectory
+    late = traj.time >= 10.0
+    speed = np.hypot(*np.gradient(traj.ball_xy, traj.time, axis=1))
+    assert np.degrees(traj.beta[late]).max() <= 0.3
+    assert speed[late].max() <= 0.03

@@ -1,5 +1,5 @@
-# paper.yaml with the speed options on (same algorithm; see README,
-# "Benchmarks"): fused Adam, the update's backward pass written out, and the
+# paper.yaml with the speed options on (same algorithm; see docs/training.md,
+# "Speed options"): fused Adam, the update's backward pass written out, and the
 # env stepped in its own process, on a CPU of its own and with tcmalloc, while
 # the agent learns.  Runs are not bit-for-bit those of paper.yaml.
 #
