@@ -112,3 +112,25 @@ def test_the_training_option_is_checked(tmp_path):
 
 def test_the_allocators_module_lists_its_debian_packages():
     assert set(allocator.DEBIAN_PACKAGES) == set(allocator.ALLOCATORS) - {"system"}
+
+
+@needs_tcmalloc
+@pytest.mark.skipif(loaded() != "system",
+                    reason="an allocator is preloaded: reexec_with would do nothing")
+def test_reexec_restarts_once_with_the_allocator():
+    """The ballbot command's restart: a process that calls reexec_with runs
+    again with tcmalloc, once (the restarted one does not restart)."""
+    script = ("import sys; from ballbot_drake.allocator import loaded, reexec_with; "
+              "print(loaded(), flush=True); "
+              "reexec_with('tcmalloc', [sys.executable, '-c', sys.argv[1], sys.argv[1]])")
+    out = subprocess.run([sys.executable, "-c", script, script], check=True,
+                         capture_output=True, text=True, timeout=60).stdout.split()
+    assert out == ["system", "tcmalloc"]
+
+
+def test_a_bad_ballbot_malloc_is_one_line_exit_2():
+    env = dict(os.environ, BALLBOT_MALLOC="bogus")
+    proc = subprocess.run([sys.executable, "-m", "ballbot_drake", "design"], env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "BALLBOT_MALLOC" in proc.stderr
