@@ -258,7 +258,7 @@ def _diagonal_up() -> np.ndarray:
     45 degrees about z.  Drake's sphere meshes have a cube's symmetry; so
     placed, it includes the robot's: the turns by 120 degrees about z and
     the mirrors through the planes at azimuth 30, 90 and 150 degrees, those
-    of the wheels at 90, 210 and 330 (tests/test_model.py)."""
+    of the wheels at 90, 210 and 330 (tests/test_gym_env.py)."""
     a = np.array([1.0, -1.0, 0.0]) / math.sqrt(2.0)  # (1, 1, 1) x z, normalised
     t = math.acos(1.0 / math.sqrt(3.0))
     K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
