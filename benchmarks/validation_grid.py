@@ -19,28 +19,16 @@ from pathlib import Path
 ALPHAS = [7.5 + 15.0 * k for k in range(24)]
 BETAS = [10.5 + k for k in range(6)]
 
-_RUNNER = {}
-
-
-def _init(config_path, controller, policy):
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    import torch
-
-    torch.set_num_threads(1)
-    from ballbot_drake.params import load_config
-    from ballbot_drake.recovery import EpisodeRunner
-
-    _RUNNER["r"] = EpisodeRunner(load_config(config_path), controller, policy, log=False)
-
-
-def _run(cell):
-    return cell, _RUNNER["r"].run(*cell, 5.0).recovered
-
 
 def recovered_cells(config_path, controller, policy, workers):
-    cells = [(a, b) for a in ALPHAS for b in BETAS]
-    with mp.get_context("spawn").Pool(workers, _init, (config_path, controller, policy)) as pool:
-        return sum(ok for _, ok in pool.imap_unordered(_run, cells))
+    """Recovered cells of the validation grid, on the map sweeps' workers."""
+    from ballbot_drake.params import dump_config, load_config
+    from ballbot_drake.sweep import _init_worker, _run_cell
+
+    cells = [(a, b, 5.0) for a in ALPHAS for b in BETAS]
+    init = (dump_config(load_config(config_path)), controller, policy)
+    with mp.get_context("spawn").Pool(workers, _init_worker, init) as pool:
+        return sum(row["outcome"] == "recovered" for row in pool.imap_unordered(_run_cell, cells))
 
 
 def main():
