@@ -10,6 +10,7 @@
     +-- wheel speeds (from the plant state)
 
 Controllers: "passive" (drives off, zero torque), "lqr" (LQR alone),
+"mpc" (the constrained MPC of control/mpc.py in the LQR's place),
 "compound" (LQR plus a residual: from ``policy`` when given, else from the
 exported "residual" input, the RL action in rad/s of virtual-wheel target
 speed, sagittal and coronal; either fades out near upright below
@@ -40,7 +41,7 @@ from .estimator import Estimator
 from .model import BallbotModel, add_ballbot
 from .params import Config
 
-CONTROLLERS = ("passive", "lqr", "compound")
+CONTROLLERS = ("passive", "lqr", "compound", "mpc")
 BUILDABLE = CONTROLLERS + ("external",)
 
 
@@ -56,6 +57,7 @@ class BallbotHandles:
     residual_input: object | None  # "residual" or "virtual_wheel_target" input, or None
     policy_system: object | None
     visualizer: MeshcatVisualizer | None = None
+    mpc_system: object | None = None  # control.mpc.MpcController for "mpc"
 
 
 def wheel_speed_selector(model: BallbotModel) -> np.ndarray:
@@ -102,11 +104,22 @@ def add_controlled_ballbot(
 
     residual_input = None
     policy_system = None
+    mpc = None
     if controller == "passive":
         zero = builder.AddNamedSystem("drives_off", ConstantVectorSource(np.zeros(3)))
         builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
         target_source = zero.get_output_port()
         torque_source = zero.get_output_port()
+    elif controller == "mpc":
+        from .control.mpc import MpcController
+
+        mpc = builder.AddNamedSystem("mpc", MpcController(config))
+        builder.Connect(estimator.GetOutputPort("planar_state"), mpc.GetInputPort("planar_state"))
+        builder.Connect(speed.get_output_port(), mpc.GetInputPort("wheel_speed"))
+        kinematics = builder.AddNamedSystem(
+            "omni_kinematics", MatrixGain(omni_jacobian(config.robot)))
+        builder.Connect(mpc.get_output_port(), kinematics.get_input_port())
+        target_source, torque_source = _add_drives(builder, config, kinematics, speed, plant)
     elif controller == "external":
         kinematics = builder.AddNamedSystem(
             "omni_kinematics", MatrixGain(omni_jacobian(config.robot)))
@@ -135,8 +148,9 @@ def add_controlled_ballbot(
                 # policy's output below, so gym and diagram rollouts match.
                 # It fades near upright like the policy's (control/residual_gate.py).
                 hold_residual = builder.AddNamedSystem(
-                    "residual_hold", GatedResidualHold(config.controller.residual_period,
-                                                       config.controller.residual_gate_deg))
+                    "residual_hold", GatedResidualHold(
+                        config.controller.residual_period, config.controller.residual_gate_deg,
+                        rate_s=config.controller.residual_gate_rate_s))
                 builder.Connect(estimator.GetOutputPort("observation"),
                                 hold_residual.GetInputPort("observation"))
                 builder.Connect(hold_residual.get_output_port(), lift.get_input_port())
@@ -160,7 +174,7 @@ def add_controlled_ballbot(
             MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 50),
         )
     return BallbotHandles(model, estimator, speed, target_source, torque_source,
-                          residual_input, policy_system, visualizer)
+                          residual_input, policy_system, visualizer, mpc)
 
 
 def _add_drives(builder, config, kinematics, speed, plant):

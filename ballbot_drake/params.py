@@ -172,10 +172,34 @@ class ControllerParams:
     # too little to learn from (the policy only reached the LQR's score in
     # 40k steps), 2 deg keeps the recovery and rests; docs/results.md].
     residual_gate_deg: float = 2.0  # deg
+    # Weight of the tilt rate in the gate, beta^2 + (T beta')^2 [ours: 0, the
+    # tilt alone; > 0 keeps the residual on while the body swings fast].
+    residual_gate_rate_s: float = 0.0  # s
     # Viscous damping of the planar model [assumption: small, identified
     # from the 3-D plant's rolling resistance; see tests].
     mu_theta: float = 0.05  # N m s/rad, ball-floor
     mu_phi: float = 0.05  # N m s/rad, ball-body
+
+
+@dataclass
+class MpcParams:
+    """The constrained MPC (control/mpc.py), ``--controller mpc``."""
+
+    # Prediction: horizon_steps steps of step_s [ours: 0.4 s, about twice the
+    # time constant of the upright's unstable pole (1/4.5 s) and longer than
+    # a saturated push at the edge; docs/controller.md has the study].
+    horizon_steps: int = 20
+    step_s: float = 0.02  # s [ours: twice the balance period; 0.01 s costs 3x per solve]
+    # Weights on [theta, phi, theta', phi'] and the command [ours: the LQR's,
+    # so that the MPC is the LQR wherever no limit is active].
+    q_diag: list[float] = field(default_factory=lambda: [0.5, 80.0, 0.5, 3.0])
+    r: float = 1.0
+    # "osqp" (an active-set-accurate ADMM QP solver, warm-started),
+    # "clarabel" or "scs" (interior-point / conic; slower, for checks).
+    solver: str = "osqp"
+    # Fraction of the drives' band and current limit the plan may use
+    # [ours: 1, the drives' own limits].
+    limit_margin: float = 1.0
 
 
 @dataclass
@@ -219,6 +243,7 @@ class Config:
     contact: ContactParams = field(default_factory=ContactParams)
     motor: MotorParams = field(default_factory=MotorParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
+    mpc: MpcParams = field(default_factory=MpcParams)
     episode: EpisodeParams = field(default_factory=EpisodeParams)
     gym: GymParams = field(default_factory=GymParams)
 
@@ -226,6 +251,7 @@ class Config:
 _APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
 _BALL_FLOOR = ("compliant_ball", "compliant_floor", "point")
 _SATURATIONS = ("per_motor", "common_scale")
+_MPC_SOLVERS = ("osqp", "clarabel", "scs")
 
 
 def _require(ok: bool, name: str, message: str) -> None:
@@ -264,6 +290,7 @@ def validate(config: Config) -> Config:
         ("contact", c),
         ("motor", m),
         ("controller", k),
+        ("mpc", config.mpc),
         ("episode", e),
         ("gym", g),
     ):
@@ -346,6 +373,19 @@ def validate(config: Config) -> Config:
              f"must be one of {_BALL_FLOOR}, got {c.ball_floor_contact!r}")
     _require(0 <= k.residual_gate_deg < 45, "controller.residual_gate_deg",
              f"must lie in [0, 45) degrees, got {k.residual_gate_deg}")
+    mp = config.mpc
+    _require(1 <= mp.horizon_steps <= 500, "mpc.horizon_steps",
+             f"must lie in [1, 500], got {mp.horizon_steps}")
+    _require(mp.step_s > 0, "mpc.step_s", f"must be positive, got {mp.step_s}")
+    _require(len(mp.q_diag) == 4 and all(q >= 0 for q in mp.q_diag), "mpc.q_diag",
+             f"must be 4 non-negative weights, got {mp.q_diag}")
+    _require(mp.r > 0, "mpc.r", f"must be positive, got {mp.r}")
+    _require(mp.solver in _MPC_SOLVERS, "mpc.solver",
+             f"must be one of {_MPC_SOLVERS}, got {mp.solver!r}")
+    _require(0 < mp.limit_margin <= 1, "mpc.limit_margin",
+             f"must lie in (0, 1], got {mp.limit_margin}")
+    _require(0 <= k.residual_gate_rate_s <= 10, "controller.residual_gate_rate_s",
+             f"must lie in [0, 10] s, got {k.residual_gate_rate_s}")
     _require(c.time_step <= 0.02, "contact.time_step",
              f"must be at most 0.02 s, got {c.time_step}")
     _require(m.gear_efficiency <= 1, "motor.gear_efficiency",

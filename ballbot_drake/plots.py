@@ -116,7 +116,8 @@ def plot_recovery_map(result, path, title: str | None = None) -> Path:
 
 
 def plot_comparison(lqr, compound, path) -> Path:
-    """LQR and compound maps side by side, and the cells only one recovers."""
+    """Two maps side by side (the LQR's and the compound controller's, or any
+    two on one grid), and the cells only one recovers."""
     grid = lqr.grid
     a, b = lqr.recovered_grid(), compound.recovered_grid()
     beta_max = grid.beta_max + grid.beta_step / 2
@@ -135,15 +136,18 @@ def plot_comparison(lqr, compound, path) -> Path:
     both = a & b
     only_c, only_l = b & ~a, a & ~b
     ax.scatter(alphas[both], betas[both], s=size, c="0.85", lw=0, label="both recover")
+    name_l, name_c = lqr.spec.controller, compound.spec.controller
+    label = {"lqr": "LQR", "mpc": "MPC"}
+    name_l, name_c = label.get(name_l, name_l), label.get(name_c, name_c)
     ax.scatter(alphas[only_c], betas[only_c], s=size * 1.4, c="tab:green", lw=0,
-               label=f"only compound ({only_c.sum()})")
+               label=f"only {name_c} ({only_c.sum()})")
     ax.scatter(alphas[only_l], betas[only_l], s=size * 1.4, c="tab:red", lw=0,
-               label=f"only LQR ({only_l.sum()})")
+               label=f"only {name_l} ({only_l.sum()})")
     ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.15), fontsize=8, frameon=False)
     area_l = lqr.summary()["recovered_area_deg2"]
     area_c = compound.summary()["recovered_area_deg2"]
     ratio = area_c / area_l if area_l > 0 else float("inf")
-    ax.set_title(f"difference (area ratio compound/LQR {ratio:.2f})", fontsize=10)
+    ax.set_title(f"difference (area ratio {name_c}/{name_l} {ratio:.2f})", fontsize=10)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)

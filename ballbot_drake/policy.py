@@ -63,6 +63,7 @@ class PolicySystem(LeafSystem):
         self.policy = policy
         self._scale = residual_scale(config)
         self._gate_deg = config.controller.residual_gate_deg
+        self._gate_rate_s = config.controller.residual_gate_rate_s
         self.failed = False
         self._obs = self.DeclareVectorInputPort("observation", len(OBSERVATION_NAMES))
         self._held = self.DeclareDiscreteState(2)
@@ -85,6 +86,6 @@ class PolicySystem(LeafSystem):
             self.failed = True
             held.set_value(np.zeros(2))
             return EventStatus.ReachedTermination(self, "the policy gave a non-finite action")
-        gain = self._scale * residual_gate(observation, self._gate_deg)
+        gain = self._scale * residual_gate(observation, self._gate_deg, self._gate_rate_s)
         held.set_value(gain * np.asarray(action, dtype=float))
         return EventStatus.Succeeded()

@@ -139,6 +139,8 @@ class EpisodeResult:
     wall_s: float
     real_time_factor: float
     policy_failed: bool = False  # the policy gave a non-finite action
+    # "mpc" only: solves, their wall time in ms (median, p95, max), failures
+    mpc_solves: dict | None = None
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def summary(self) -> dict:
@@ -230,6 +232,9 @@ class EpisodeRunner:
         policy = self.handles.policy_system
         if policy is not None:
             policy.reset_failure()
+        mpc = self.handles.mpc_system
+        if mpc is not None:
+            mpc.problem.reset()
         if stop_on_fall:
             self.simulator.set_monitor(self._monitor)
         else:
@@ -285,6 +290,8 @@ class EpisodeRunner:
             wall_s=float(wall),
             real_time_factor=float(sim_time / wall) if wall > 0 else float("inf"),
             policy_failed=bool(policy_failed),
+            mpc_solves=(None if self.handles.mpc_system is None
+                        else self.handles.mpc_system.problem.stats()),
             trajectory=traj,
         )
 

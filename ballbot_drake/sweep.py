@@ -171,9 +171,9 @@ def file_sha256(path) -> str:
 
 def make_spec(config: Config, controller: str, grid: Grid, duration_s: float,
               policy_path=None) -> SweepSpec:
-    if controller not in ("lqr", "compound", "passive"):
-        raise SweepError(f"unknown controller {controller!r}: choose lqr, compound or "
-                         "passive")
+    if controller not in ("lqr", "compound", "mpc", "passive"):
+        raise SweepError(f"unknown controller {controller!r}: choose lqr, compound, mpc "
+                         "or passive")
     if controller == "compound" and policy_path is None:
         raise SweepError("a compound map needs --policy (a trained policy file)")
     if controller != "compound" and policy_path is not None:
@@ -479,19 +479,28 @@ def compare_maps(config: Config, grid: Grid, duration_s: float, policy_path, out
                  folder: Callable[[str], str] = lambda name: name,
                  workers: int | None = None, backend: str = "process",
                  ray_address: str | None = None,
-                 progress: bool = True) -> tuple[dict[str, "MapResult"], dict]:
+                 progress: bool = True,
+                 mpc: bool = False) -> tuple[dict[str, "MapResult"], dict]:
     """The LQR and the compound controller (``policy_path``) mapped on one
-    grid, each into ``out_dir / folder(name)`` (name "lqr", "compound"), as
-    ``run_map`` does; returns the two maps by name and their
-    ``comparison_summary``.  (The comparison figure is
+    grid, each into ``out_dir / folder(name)`` (name "lqr", "compound", and
+    "mpc" with ``mpc``), as ``run_map`` does; returns the maps by name and
+    their ``comparison_summary`` (with ``mpc``, its "mpc" entry compares the
+    MPC with the LQR the same way).  (The comparison figure is
     ``plots.plot_comparison(maps["lqr"], maps["compound"], path)``.)"""
     out_dir = Path(out_dir)
     specs = {"lqr": make_spec(config, "lqr", grid, duration_s),
              "compound": make_spec(config, "compound", grid, duration_s, policy_path)}
+    if mpc:
+        specs["mpc"] = make_spec(config, "mpc", grid, duration_s)
     maps = {name: run_map(config, spec, out_dir / folder(name), workers=workers,
                           backend=backend, ray_address=ray_address, progress=progress)
             for name, spec in specs.items()}
-    return maps, comparison_summary(maps["lqr"], maps["compound"])
+    summary = comparison_summary(maps["lqr"], maps["compound"])
+    if mpc:
+        versus = comparison_summary(maps["lqr"], maps["mpc"])
+        summary["mpc"] = {"summary": versus["compound"], "area_ratio": versus["area_ratio"],
+                          "only_mpc": versus["only_compound"], "only_lqr": versus["only_lqr"]}
+    return maps, summary
 
 
 def comparison_summary(lqr: "MapResult", compound: "MapResult") -> dict:

@@ -1,12 +1,13 @@
 """``ballbot demo``: the main job, the paper's evaluation in one folder.
 
-1. the LQR and the shipped compound policy on a coarse recovery-area map,
-   with the comparison figure (both maps and their difference);
+1. the LQR, the shipped compound policy and the constrained MPC on a coarse
+   recovery-area map, with the comparison figures (comparison.png: LQR and
+   compound; comparison_mpc.png: LQR and MPC);
 2. a tilt where the LQR falls and the compound controller recovers, picked
    from the maps (the paper's example is alpha 210, beta 7.5), and for it
    the paper's figures 7 and 9 (tilt and motor speeds over the first 1.25 s,
    both controllers) and an HTML replay of each;
-3. a summary table on stdout (and summary.json).
+3. a summary table of the three controllers on stdout (and summary.json).
 """
 
 import argparse
@@ -58,17 +59,19 @@ def run_demo(args) -> int:
     policy_path = policy_path_from(args.policy)
     grid = grid_from(args)
     duration = duration_from(args, config)
-    print(f"ballbot demo: {len(grid.cells())} tilts x 2 controllers, {duration:g} s each; "
+    print(f"ballbot demo: {len(grid.cells())} tilts x 3 controllers, {duration:g} s each; "
           f"policy {policy_path}", flush=True)
     maps, comparison = compare_maps(config, grid, duration, policy_path, out,
-                                    folder=lambda name: f"map_{name}", **backend_from(args))
+                                    folder=lambda name: f"map_{name}", mpc=True,
+                                    **backend_from(args))
     plot_comparison(maps["lqr"], maps["compound"], out / "comparison.png")
+    plot_comparison(maps["lqr"], maps["mpc"], out / "comparison_mpc.png")
 
     (alpha, beta), why = pick_case(comparison)
     print(f"time figures at alpha {alpha:g}, beta {beta:g} deg: {why}", flush=True)
     policy = load_policy(policy_path)
     episodes = {}
-    for name, pol in (("lqr", None), ("compound", policy)):
+    for name, pol in (("lqr", None), ("compound", policy), ("mpc", None)):
         result, html = replay_html(config, name, alpha, beta, duration, pol)
         (out / f"replay_{name}.html").write_text(html)
         plot_recovery(result, out / f"recovery_{name}.png")
@@ -81,6 +84,7 @@ def run_demo(args) -> int:
         "area_ratio": comparison["area_ratio"],
         "only_compound": comparison["only_compound"],
         "only_lqr": comparison["only_lqr"],
+        "mpc_area_ratio": comparison["mpc"]["area_ratio"],
         "case": {"alpha_deg": alpha, "beta_deg": beta, "why": why,
                  "episodes": {n: e.summary() for n, e in episodes.items()}},
         "wall_s": round(time.perf_counter() - start, 1),
@@ -93,7 +97,7 @@ def run_demo(args) -> int:
     print()
     print(f"{'controller':<10} {'recovered':>10} {'fraction':>9} {'area deg^2':>11} "
           f"{'case outcome':>24}")
-    for name in ("lqr", "compound"):
+    for name in ("lqr", "compound", "mpc"):
         s = maps[name].summary()
         e = episodes[name]
         outcome = "recovered" if e.recovered else (f"fell ({e.fall_reason})" if e.fell
@@ -102,12 +106,15 @@ def run_demo(args) -> int:
               f"{s['recovered_fraction']:>9.1%} {s['recovered_area_deg2']:>11.0f} "
               f"{outcome:>24}")
     ratio = comparison["area_ratio"]
-    print(f"area ratio compound/LQR: {ratio:.2f}" if ratio is not None else
-          "area ratio: LQR recovers nothing")
-    for name in ("lqr", "compound"):
+    mpc_ratio = comparison["mpc"]["area_ratio"]
+    if ratio is None:
+        print("area ratios: the LQR recovers nothing")
+    else:
+        print(f"area ratio compound/LQR: {ratio:.2f}; MPC/LQR: {mpc_ratio:.2f}")
+    for name in ("lqr", "compound", "mpc"):
         print_map_summary(maps[name].summary())
-    print(f"\nwrote {out}/: comparison.png, time_figures.png, recovery_lqr.png, "
-          f"recovery_compound.png, replay_lqr.html, replay_compound.html, map_lqr/, "
-          f"map_compound/, summary.json  ({summary['wall_s']:.0f} s, malloc: "
+    print(f"\nwrote {out}/: comparison.png, comparison_mpc.png, time_figures.png, "
+          f"recovery_{{lqr,compound,mpc}}.png, replay_{{lqr,compound,mpc}}.html, "
+          f"map_{{lqr,compound,mpc}}/, summary.json  ({summary['wall_s']:.0f} s, malloc: "
           f"{summary['malloc']})")
     return 0

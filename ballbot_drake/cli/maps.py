@@ -29,8 +29,9 @@ def add_maps_parsers(subparsers) -> None:
                     "beta over (0, beta-max] by beta-step) and write cells.csv, cells.json, "
                     "summary.json and recovery_map.png (the paper's polar figure) into "
                     "--out. An interrupted map resumes from --out/cells.jsonl.")
-    p.add_argument("--controller", choices=("lqr", "compound"), default="lqr",
-                   help="the controller to map (default: %(default)s)")
+    p.add_argument("--controller", choices=("lqr", "compound", "mpc"), default="lqr",
+                   help="the controller to map: lqr, compound (LQR + DDPG residual) or mpc "
+                        "(the constrained MPC) (default: %(default)s)")
     p.add_argument("--policy", type=Path, help="policy file for --controller compound")
     add_grid_options(p)
     add_backend_options(p)
@@ -40,16 +41,19 @@ def add_maps_parsers(subparsers) -> None:
     p.set_defaults(func=run_recovery_map)
 
     p = subparsers.add_parser(
-        "compare", help="map LQR and compound on the same grid, side by side",
+        "compare", help="map LQR and compound (and MPC) on the same grid, side by side",
         description="Map the LQR and the compound controller on the same grid (into "
                     "--out/lqr and --out/compound), draw both maps and the cells only one of "
-                    "them recovers (comparison.png), and print the area ratio.")
+                    "them recovers (comparison.png), and print the area ratio. With --mpc, "
+                    "also the MPC (--out/mpc, comparison_mpc.png: MPC against LQR).")
     p.add_argument("--policy", type=Path,
                    help="policy file (default: the shipped training/policies/compound_ddpg.pt)")
     add_grid_options(p)
     add_backend_options(p)
     p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--json", action="store_true", help="print both summaries as JSON")
+    p.add_argument("--mpc", action="store_true",
+                   help="map the constrained MPC too (--controller mpc)")
+    p.add_argument("--json", action="store_true", help="print the summaries as JSON")
     add_config_option(p)
     p.set_defaults(func=run_compare)
 
@@ -76,15 +80,28 @@ def run_compare(args) -> int:
 
     config = config_from(args)
     maps, out = compare_maps(config, grid_from(args), duration_from(args, config),
-                             policy_path_from(args.policy), args.out, **backend_from(args))
+                             policy_path_from(args.policy), args.out, mpc=args.mpc,
+                             **backend_from(args))
     plot_comparison(maps["lqr"], maps["compound"], args.out / "comparison.png")
+    if args.mpc:
+        plot_comparison(maps["lqr"], maps["mpc"], args.out / "comparison_mpc.png")
     (args.out / "comparison.json").write_text(json.dumps(out, indent=2) + "\n")
     if args.json:
         print(json.dumps(out))
     else:
         for name in ("lqr", "compound"):
             print_map_summary(out[name])
-        print(f"area ratio compound/LQR: {out['area_ratio']:.2f}; cells only the compound "
-              f"recovers: {out['only_compound']}, only the LQR: {out['only_lqr']}")
-        print(f"wrote {args.out}/comparison.png")
+        if args.mpc:
+            print_map_summary(out["mpc"]["summary"])
+        print(f"area ratio compound/LQR: {_ratio(out['area_ratio'])}; cells only the "
+              f"compound recovers: {out['only_compound']}, only the LQR: {out['only_lqr']}")
+        if args.mpc:
+            m = out["mpc"]
+            print(f"area ratio MPC/LQR: {_ratio(m['area_ratio'])}; cells only the MPC "
+                  f"recovers: {m['only_mpc']}, only the LQR: {m['only_lqr']}")
+        print(f"wrote {args.out}/comparison.png" + (", comparison_mpc.png" if args.mpc else ""))
     return 0
+
+
+def _ratio(value) -> str:
+    return "n/a (the LQR recovers nothing)" if value is None else f"{value:.2f}"

@@ -14,9 +14,11 @@ def add_simulate_parser(subparsers) -> None:
                     "and judge the outcome. Writes recovery.png (tilt and motor speeds "
                     "against time), replay.html (a self-contained Meshcat replay) and "
                     "result.json into --out.")
-    p.add_argument("--controller", choices=("passive", "lqr", "compound"), default="lqr",
+    p.add_argument("--controller", choices=("passive", "lqr", "compound", "mpc"),
+                   default="lqr",
                    help="passive: drives off; lqr: the balance LQR; compound: LQR plus "
-                        "the DDPG residual (default: %(default)s)")
+                        "the DDPG residual; mpc: the constrained MPC (config section mpc) "
+                        "(default: %(default)s)")
     p.add_argument("--policy", type=Path,
                    help="policy file for --controller compound (default: the shipped "
                         "training/policies/compound_ddpg.pt)")
@@ -88,6 +90,11 @@ def run_simulate(args) -> int:
         print(f"{args.controller}: alpha {args.alpha:g} deg, beta {args.beta:g} deg -> "
               f"{outcome}; max tilt {result.max_tilt_deg:.2f} deg, final "
               f"{result.final_tilt_deg:.2f} deg; {result.real_time_factor:.1f}x real time")
+        if result.mpc_solves is not None and result.mpc_solves["solves"]:
+            m = result.mpc_solves
+            print(f"mpc: {m['solves']} QPs ({m['unconstrained']} with no limit active), "
+                  f"median {m['median_ms']:.2f} ms, 95th percentile {m['p95_ms']:.2f} ms, "
+                  f"max {m['max_ms']:.2f} ms; {m['failures']} failed (LQR command instead)")
         if args.out is not None:
             print(f"wrote {args.out}/recovery.png, result.json"
                   + ("" if html is None else ", replay.html"))
