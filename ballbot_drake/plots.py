@@ -187,3 +187,39 @@ def plot_time_figures(results, path, horizon: float = 1.25) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_bound(rows, maps, path) -> Path:
+    """The physical limit (``bound`` rows: alpha_deg, beta_bound_deg) as a
+    closed curve over each recovery map in ``maps`` (or alone)."""
+    alphas = np.radians([r["alpha_deg"] for r in rows] + [rows[0]["alpha_deg"] + 360.0])
+    bounds = [r["beta_bound_deg"] for r in rows] + [rows[0]["beta_bound_deg"]]
+    beta_max = max(max(bounds) + 2.0, *[m.grid.beta_max + m.grid.beta_step / 2 for m in maps])
+    panels = maps or [None]
+    fig = plt.figure(figsize=(5.2 * len(panels), 5.6))
+    for k, result in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), k + 1, projection="polar")
+        _polar_axes(ax, beta_max)
+        title = "the physical limit of recovery"
+        if result is not None:
+            _scatter_map(ax, result.grid, result.recovered_grid(), beta_max,
+                         _marker_size(result.grid) * 0.8)
+            s = result.summary()
+            title = (f"{result.spec.controller}: {s['recovered_area_deg2']:.0f} deg$^2$ "
+                     f"of the bound's {bound_area_deg2(rows):.0f}")
+        ax.plot(alphas, bounds, color="tab:blue", lw=2.0, label="bound (trajectory opt.)")
+        ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.15), fontsize=8, frameon=False)
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def bound_area_deg2(rows) -> float:
+    """The area (deg^2, beta as the radius) inside the bound's curve, with
+    the curve piecewise constant over each direction's share of the circle
+    (as the maps count their cells)."""
+    n = len(rows)
+    return float(sum(0.5 * (2 * np.pi / n) * r["beta_bound_deg"] ** 2 for r in rows))

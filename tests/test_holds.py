@@ -110,3 +110,16 @@ def test_the_policy_acts_in_the_first_plant_step(config, tmp_path, random_policy
     lqr = _velocities_after_one_step(config, "lqr")
     compound = _velocities_after_one_step(config, "compound", policy=policy)
     assert np.abs(compound - lqr).max() > 1e-3
+
+
+def test_gate_with_a_rate_weight_opens_while_swinging_and_closes_at_rest():
+    import math
+
+    from ballbot_drake.control.residual_gate import residual_gate
+
+    upright_swinging = [0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0]  # 17 deg/s through upright
+    assert residual_gate(upright_swinging, 2.0) == 0.0  # tilt alone: closed
+    assert residual_gate(upright_swinging, 2.0, rate_s=0.2) == 1.0  # rate-weighted: open
+    small = [math.radians(0.5), 0.0, 0.01, 0.0, 0.0, 0.0, 0.0]
+    g = residual_gate(small, 2.0, rate_s=0.2)
+    assert 0.0 < g < 0.1  # near rest the gate is still quadratic, so the LQR rules

@@ -8,10 +8,11 @@
     ballbot recovery-map   the initial tilts a controller recovers from
     ballbot compare    LQR and compound maps side by side
     ballbot demo       the main job: maps, comparison, time figures, replays
+    ballbot bound      the physical limit of recovery (trajectory optimisation)
 
 One module a command group: ``simulate.py``, ``design.py``, ``diagrams.py``,
-``train.py`` (train, evaluate), ``maps.py`` (recovery-map, compare) and
-``demo.py``, each with its ``add_*_parser(subparsers)`` (which sets
+``train.py`` (train, evaluate), ``maps.py`` (recovery-map, compare),
+``bound.py`` and ``demo.py``, each with its ``add_*_parser(subparsers)`` (which sets
 ``func``) and its ``run_*(args) -> exit code``; what they share (the
 one-line parser and errors, --config, the grid and backend options) is in
 ``common.py``.  They import ``common`` and the library, never each other;
@@ -26,6 +27,7 @@ import sys
 
 from .. import __version__
 from .common import EXIT_USAGE, OneLineParser, user_errors
+from .bound import add_bound_parser
 from .demo import add_demo_parser
 from .design import add_design_parser
 from .diagrams import add_diagrams_parser
@@ -52,6 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
         add_evaluate_parser(sub)
     add_maps_parsers(sub)
     add_demo_parser(sub)
+    add_bound_parser(sub)
     return parser
 
 

@@ -22,14 +22,17 @@ value).  Both rows are linear in (x, u), so each period is one QP::
     s.t. x_{k+1} = A x_k + B u_k,  the limits at k = 0 .. N-1,
 
 with Q, R the LQR's weights times the step and P the discrete Riccati
-solution, so that without active limits the MPC is the (discrete) LQR and
-rests like it.  It is solved by OSQP (or Clarabel / SCS) from the Drake
+solution, so that without active limits the MPC is the discrete-time LQR
+of the same weights (at 0.02 s its gain is about 10 % below the continuous
+LQR's) and rests like it.  It is solved by OSQP (or Clarabel / SCS) from the Drake
 wheel, warm-started with the previous solution shifted by one step; only the
 linear cost and the constraint bounds change from one period to the next.
 Where the unconstrained optimum (a linear map of x0) already satisfies every
 limit, it is the solution and no solver is called (near rest, always).  If a solve fails
-(infeasible: a wheel already beyond what its drive can hold), the MPC
-falls back to the LQR's command u = -K x for that period, and counts it.
+(no plan meets the limits over the whole horizon: a wheel is predicted
+beyond what its drive can hold), the MPC meets the limits at knot 0 only
+(a second QP, counted as a failure); if even that fails (the drives' bands
+are empty at the measured wheel speeds), it gives the LQR's u = -K x.
 """
 
 import time
@@ -143,6 +146,12 @@ class MpcProblem:
         self.lb = np.zeros(6 * N)
         self.ub = np.zeros(6 * N)
         self.constraint = prog.AddLinearConstraint(G, self.lb, self.ub, u)
+        # The fallback: the same cost, the limits at knot 0 only (feasible
+        # whenever the drives' bands at the measured speeds are not empty).
+        self.prog0 = prog0 = MathematicalProgram()
+        self.u0 = prog0.NewContinuousVariables(nu, "u")
+        self.cost0 = prog0.AddQuadraticCost(self.H, np.zeros(nu), self.u0, is_convex=True)
+        self.constraint0 = prog0.AddLinearConstraint(G[:6], self.lb[:6], self.ub[:6], self.u0)
         if mpc.solver not in SOLVERS:
             raise ValueError(f"unknown MPC solver {mpc.solver!r}: choose one of {', '.join(SOLVERS)}")
         self.solver = SOLVERS[mpc.solver]()
@@ -161,15 +170,18 @@ class MpcProblem:
         self.solve_times: list[float] = []
         self.failures = 0
         self.unconstrained = 0
+        self.commands: list[tuple[np.ndarray, np.ndarray]] = []  # (w measured, u) per solve
 
     def reset(self) -> None:
         self.guess[:] = 0.0
         self.solve_times.clear()
         self.failures = 0
         self.unconstrained = 0
+        self.commands.clear()
 
     def stats(self) -> dict:
-        """Solves since the last reset: count, wall ms (median, p95, max), failures."""
+        """Solves since the last reset: count, wall ms (median, p95, max),
+        failures (the horizon's QP infeasible, knot 0 alone used)."""
         t = np.asarray(self.solve_times) * 1e3
         if t.size == 0:
             return {"solves": 0, "failures": self.failures}
@@ -194,7 +206,8 @@ class MpcProblem:
         self.lb[:] = -lim - offset
         self.ub[:] = lim - offset
         self.constraint.evaluator().set_bounds(self.lb, self.ub)
-        self.cost.evaluator().UpdateCoefficients(self.H, self.F @ x0)
+        self._linear = self.F @ x0
+        self.cost.evaluator().UpdateCoefficients(self.H, self._linear)
 
     def solve(self, x0: np.ndarray, w_meas: np.ndarray) -> tuple[np.ndarray, bool]:
         """The first input of the plan, and whether the solve succeeded."""
@@ -202,26 +215,39 @@ class MpcProblem:
         w_meas = np.asarray(w_meas, dtype=float)
         start = time.perf_counter()
         self._update(x0, w_meas)
+        u0 = self._plan(x0)
+        self.solve_times.append(time.perf_counter() - start)
+        self.commands.append((w_meas, u0))
+        return u0, self._ok
+
+    def _plan(self, x0: np.ndarray) -> np.ndarray:
         U = self.M @ x0
         g = self.G @ U
+        self._ok = True
         if np.all(g >= self.lb) and np.all(g <= self.ub):
             self.unconstrained += 1
-            self.solve_times.append(time.perf_counter() - start)
-            self.guess[:-2] = U[2:]
-            self.guess[-2:] = U[-2:]
-            return U[0:2].copy(), True
-        result = self.solver.Solve(self.prog, self.guess, self.options)
-        self.solve_times.append(time.perf_counter() - start)
-        if result.is_success():
-            U = result.GetSolution(self.u)
-            # Shift the plan by one step for the next warm start.
-            self.guess[:-2] = U[2:]
-            self.guess[-2:] = U[-2:]
-            return U[0:2].copy(), True
-        self.failures += 1
-        self.guess[:] = 0.0
-        u = np.array([-self.K @ x0[0:4], -self.K @ x0[4:8]])
-        return u, False
+        else:
+            result = self.solver.Solve(self.prog, self.guess, self.options)
+            if result.is_success():
+                U = result.GetSolution(self.u)
+            else:
+                # No plan meets the limits over the horizon (a wheel is
+                # predicted beyond what its drive can hold): meet them now.
+                self.failures += 1
+                self.constraint0.evaluator().set_bounds(self.lb[:6], self.ub[:6])
+                self.cost0.evaluator().UpdateCoefficients(self.H, self._linear)
+                result = self.solver.Solve(self.prog0, self.guess, self.options)
+                if not result.is_success():
+                    # Not even now: the drives' bands are empty at these
+                    # wheel speeds.  The LQR's command; the drives clip it.
+                    self._ok = False
+                    self.guess[:] = 0.0
+                    return np.array([-self.K @ x0[0:4], -self.K @ x0[4:8]])
+                U = result.GetSolution(self.u0)
+        # Shift the plan by one step for the next warm start.
+        self.guess[:-2] = U[2:]
+        self.guess[-2:] = U[-2:]
+        return U[0:2].copy()
 
     def torques(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         """The drives' desired torques for command u at wheel speeds w."""

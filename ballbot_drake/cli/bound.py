@@ -1,0 +1,98 @@
+"""``ballbot bound``: the largest tilt from which the robot can physically
+recover, by trajectory optimisation (``ballbot_drake.bound``)."""
+
+import json
+from pathlib import Path
+
+from .common import UserError, add_config_option, config_from, number_arg
+
+
+def add_bound_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "bound", help="the physical limit of recovery (trajectory optimisation)",
+        description="For a direction alpha, bisect on the initial tilt beta: is there a "
+                    "torque history that takes the robot from beta at rest to upright at "
+                    "rest under the drives' limits and the wheels' and floor's traction "
+                    "(normal forces >= 0, friction cones)? DirectCollocation on the planar "
+                    "model in the plane of alpha, solved by SNOPT or IPOPT. With --alpha: one "
+                    "direction; with --alpha-step: all directions (the robot's three-fold and "
+                    "mirror symmetry fills in the rest), written to --out with bound.json, "
+                    "bound.csv and bound.png (the bound over the maps of --maps).")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--alpha", type=number_arg("alpha"),
+                       help="one direction, degrees from world +x about +z")
+    which.add_argument("--alpha-step", type=number_arg("alpha step", positive=True),
+                       help="every direction 0, S, 2S, ... < 360 (needs --out)")
+    p.add_argument("--out", type=Path, help="folder for bound.json, bound.csv, bound.png")
+    p.add_argument("--maps", type=Path, nargs="*", default=[], metavar="DIR",
+                   help="recovery-map folders (ballbot recovery-map / compare --out/NAME) "
+                        "to draw under the bound")
+    p.add_argument("--solver", choices=("snopt", "ipopt"), default="snopt",
+                   help="nonlinear solver from the Drake wheel (default: %(default)s)")
+    p.add_argument("--knots", type=int, default=31,
+                   help="collocation knots (default: %(default)s)")
+    p.add_argument("--tolerance", type=number_arg("tolerance", positive=True), default=0.25,
+                   help="bisection width in degrees (default: %(default)s)")
+    p.add_argument("--beta-max", type=number_arg("beta max", positive=True), default=30.0,
+                   help="upper end of the bisection, degrees (default: %(default)s)")
+    p.add_argument("--json", action="store_true",
+                   help="print one line of JSON (with --alpha) or the rows (--alpha-step)")
+    add_config_option(p)
+    p.set_defaults(func=run_bound)
+
+
+def _settings(args):
+    from ..bound import BoundSettings
+
+    if not 5 <= args.knots <= 400:
+        raise UserError(f"--knots must lie in [5, 400], got {args.knots}")
+    if not 2.0 < args.beta_max <= 60.0:
+        raise UserError(f"--beta-max must lie in (2, 60] degrees, got {args.beta_max:g}")
+    return BoundSettings(knots=args.knots, solver=args.solver, tolerance_deg=args.tolerance)
+
+
+def run_bound(args) -> int:
+    from ..bound import beta_bound, bound_directions
+
+    config = config_from(args)
+    settings = _settings(args)
+    if args.alpha is not None:
+        row = beta_bound(config, args.alpha, settings, high_deg=args.beta_max)
+        row.pop("trajectory")
+        if args.json:
+            print(json.dumps(row))
+        else:
+            print(f"alpha {row['alpha_deg']:g} deg: the robot can recover from at most "
+                  f"{row['beta_bound_deg']:.2f} deg ({row['solver']}: infeasible from "
+                  f"{row['beta_infeasible_deg']:.2f}; {row['checks']} solves, "
+                  f"{row['wall_s']:.0f} s)")
+        return 0
+    if args.out is None:
+        raise UserError("--alpha-step needs --out")
+    if 360.0 % args.alpha_step > 1e-9:
+        raise UserError(f"--alpha-step must divide 360, got {args.alpha_step:g}")
+    from ..plots import plot_bound
+    from ..sweep import load_map
+
+    maps = []
+    for folder in args.maps:
+        if not (folder / "cells.json").is_file():
+            raise UserError(f"not a recovery-map folder (no cells.json): {folder}")
+        maps.append(load_map(folder))
+    rows = bound_directions(config, args.alpha_step, settings, high_deg=args.beta_max,
+                            progress=not args.json)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "bound.json").write_text(json.dumps(rows, indent=2) + "\n")
+    lines = ["alpha_deg,beta_bound_deg,beta_infeasible_deg,solved_at_alpha_deg"]
+    lines += [f"{r['alpha_deg']:g},{r['beta_bound_deg']:.3f},{r['beta_infeasible_deg']:.3f},"
+              f"{r['solved_at_alpha_deg']:g}" for r in rows]
+    (args.out / "bound.csv").write_text("\n".join(lines) + "\n")
+    plot_bound(rows, maps, args.out / "bound.png")
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        for r in rows:
+            print(f"alpha {r['alpha_deg']:6.1f}: bound {r['beta_bound_deg']:6.2f} deg")
+        print(f"wrote {args.out}/bound.json, bound.csv, bound.png")
+    return 0
+

@@ -1,0 +1,96 @@
+"""The physical limit of recovery (ballbot_drake/bound.py, ``ballbot bound``)."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ballbot_drake.bound import WheelLoads, check_recovery, symmetric_alpha
+from ballbot_drake.control.kinematics import omni_jacobian
+
+
+def test_wheel_loads_at_rest_carry_the_body(config):
+    loads = WheelLoads(config, 30.0)
+    N, F, torque, omega, (floor_h, floor_v) = loads.forces(np.zeros(4), 0.0)
+    zenith = math.radians(config.robot.wheel_zenith_deg)
+    np.testing.assert_allclose(N, loads.p.m_body * loads.p.g / (3 * math.cos(zenith)))
+    np.testing.assert_allclose(F, 0.0, atol=1e-12)
+    assert floor_h == pytest.approx(0.0, abs=1e-9)
+    assert floor_v == pytest.approx((loads.p.m_body + loads.p.m_ball) * loads.p.g)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 37.0, 90.0, 250.0])
+def test_wheel_loads_agree_with_the_drives_kinematics(config, alpha):
+    """The drive forces, derived here from the contact geometry, give the
+    virtual-wheel torque the LQR's design model uses (J^T tau_motor =
+    -tau / (R / r_w) along alpha), and the wheel speeds are J's."""
+    loads = WheelLoads(config, alpha)
+    J = omni_jacobian(config.robot)
+    ratio = config.robot.ball_radius / config.robot.wheel_radius
+    h = np.array([math.cos(math.radians(alpha)), math.sin(math.radians(alpha)), 0.0])
+    _, _, torque, omega, _ = loads.forces(np.array([0.0, 0.0, 0.0, 1.0]), 1.0, qdd=(0.0, 0.0))
+    np.testing.assert_allclose(J.T @ np.array(torque), -h / ratio, atol=1e-12)
+    np.testing.assert_allclose(omega, J @ (-ratio * h), atol=1e-12)
+
+
+def test_a_hard_push_unloads_a_wheel(config):
+    """Leaning hard with a large torque lifts the wheel on one side: the
+    normal-force row, which the bound keeps >= 0, goes negative."""
+    loads = WheelLoads(config, 90.0)  # toward the wheel at 90
+    N, *_ = loads.forces(np.array([0.0, math.radians(20.0), 0.0, 0.0]), 25.0)
+    assert min(N) < 0.0 < max(N)
+
+
+def test_symmetric_directions(config):
+    # wheels at 90, 210, 330: the fundamental directions are [90, 150]
+    assert symmetric_alpha(config, 90.0) == 90.0
+    assert symmetric_alpha(config, 210.0) == 90.0
+    assert symmetric_alpha(config, 0.0) == 120.0
+    assert symmetric_alpha(config, 60.0) == 120.0
+    assert symmetric_alpha(config, 270.0) == 150.0
+
+
+def test_bound_program_feasible_small_infeasible_far_beyond(config):
+    small = check_recovery(config, 90.0, 3.0)
+    assert small.feasible, small.status
+    # It ends upright at rest, and its loads meet every row.
+    assert abs(small.state[0, -1] + small.state[1, -1]) < 1e-6
+    loads = WheelLoads(config, 90.0)
+    for k in range(small.state.shape[1]):
+        assert min(loads.rows(small.state[:, k], small.torque[k])) > -1e-5
+    far = check_recovery(config, 90.0, 35.0)
+    assert not far.feasible
+
+
+def _bound_cli(*args):
+    return subprocess.run([sys.executable, "-m", "ballbot_drake", "bound", *args],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_bound_cli_json_line():
+    proc = _bound_cli("--alpha", "90", "--json", "--tolerance", "2")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 1
+    row = json.loads(lines[0])
+    assert {"alpha_deg", "beta_bound_deg", "solver"} <= set(row)
+    assert row["solver"] == "snopt" and row["alpha_deg"] == 90.0
+    # The LQR and the MPC recover 13 deg toward a wheel: the bound is above.
+    assert 13.0 < row["beta_bound_deg"] < row["beta_infeasible_deg"] <= 30.0
+
+
+@pytest.mark.parametrize("args, says", [
+    (("--alpha", "0", "--solver", "mosek"), "invalid choice"),
+    (("--alpha", "0", "--knots", "1"), "--knots"),
+    (("--alpha-step", "7", "--out", "x"), "divide 360"),
+    (("--alpha-step", "30"), "--out"),
+    (("--alpha", "0", "--alpha-step", "30"), "not allowed"),
+])
+def test_bound_bad_settings_exit_2_one_line(args, says):
+    proc = _bound_cli(*args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], proc.stderr
