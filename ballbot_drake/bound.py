@@ -322,11 +322,30 @@ def symmetric_alpha(config: Config, alpha_deg: float) -> float:
     return float(a0 + rel)
 
 
+def replay_check(config: Config, row: dict, settings: BoundSettings = BoundSettings(),
+                 margin_deg: float = 1.0) -> dict:
+    """The optimised trajectory from the bound minus ``margin_deg`` (solved
+    from the bound's own trajectory, ``row["trajectory"]``), replayed in the
+    3-D simulation (``replay``): did it recover?"""
+    beta = row["beta_bound_deg"] - margin_deg
+    if beta <= 0:
+        return {"replay_beta_deg": beta, "replay_recovered": None}
+    traj = check_recovery(config, row["alpha_deg"], beta, settings, guess=row.get("trajectory"))
+    if not traj.feasible:
+        return {"replay_beta_deg": beta, "replay_recovered": None,
+                "replay_note": f"no trajectory at {beta:.2f} deg ({traj.status})"}
+    episode = replay(config, row["alpha_deg"], traj)
+    return {"replay_beta_deg": beta, "replay_recovered": episode.recovered,
+            "replay_fall_reason": episode.fall_reason,
+            "replay_max_tilt_deg": episode.max_tilt_deg}
+
+
 def bound_directions(config: Config, alpha_step: float,
                      settings: BoundSettings = BoundSettings(), high_deg: float = 30.0,
-                     progress: bool = True) -> list[dict]:
+                     progress: bool = True, check_replay: bool = False) -> list[dict]:
     """``beta_bound`` for alpha = 0, step, ... < 360, each symmetric
-    direction solved once (``symmetric_alpha``)."""
+    direction solved once (``symmetric_alpha``); with ``check_replay``, each
+    also replayed 1 deg below its bound (``replay_check``)."""
     alphas = [k * alpha_step for k in range(int(round(360.0 / alpha_step)))]
     solved: dict[float, dict] = {}
     todo = sorted({round(symmetric_alpha(config, a), 9) for a in alphas})
@@ -337,6 +356,8 @@ def bound_directions(config: Config, alpha_step: float,
         bar = tqdm(total=len(todo), desc="bound directions", unit="dir")
     for a in todo:
         row = beta_bound(config, a, settings, high_deg=high_deg)
+        if check_replay:
+            row |= replay_check(config, row, settings)
         row.pop("trajectory")
         solved[a] = row
         if bar is not None:
@@ -348,3 +369,73 @@ def bound_directions(config: Config, alpha_step: float,
         src = solved[round(symmetric_alpha(config, a), 9)]
         rows.append(src | {"alpha_deg": float(a), "solved_at_alpha_deg": src["alpha_deg"]})
     return rows
+
+
+# --- the bound's trajectory in the 3-D simulation ---------------------------------
+
+class TrajectoryTracker:
+    """Feed-forward of an optimised planar trajectory, with LQR tracking.
+
+    A discrete system at the balance period: input "planar_state" (8),
+    output "virtual_wheel_target" (3).  The reference (state and torque of
+    the plane of alpha) becomes the sagittal and coronal references
+    (cos alpha, sin alpha times it); the torque becomes the speed target
+    the drives' loop turns into it, u_ff = omega_v - tau / ((R/r_w) k_v);
+    the LQR acts on the error.  After the trajectory: its end, at rest.
+    """
+
+    def __new__(cls, config: Config, alpha_deg: float, result: "BoundResult"):
+        from pydrake.systems.framework import LeafSystem
+
+        from .control.lqr import design_lqr
+
+        design = design_lqr(config)
+        K = design.K.ravel()
+        ratio = config.robot.ball_radius / config.robot.wheel_radius
+        k_v = design.k_v
+        a = math.radians(alpha_deg)
+        ca, sa = math.cos(a), math.sin(a)
+        times, states, torques = result.time, result.state, result.torque
+
+        class Tracker(LeafSystem):
+            def __init__(self):
+                super().__init__()
+                self._x = self.DeclareVectorInputPort("planar_state", 8)
+                self._held = self.DeclareDiscreteState(3)
+                self.DeclarePeriodicUnrestrictedUpdateEvent(config.controller.period, 0.0,
+                                                            self._update)
+                self.DeclareStateOutputPort("virtual_wheel_target", self._held)
+
+            def _update(self, context, state):
+                t = context.get_time()
+                if t >= times[-1]:
+                    ref, tau = states[:, -1].copy(), 0.0
+                    ref[2:] = 0.0
+                else:
+                    ref = np.array([np.interp(t, times, states[i]) for i in range(4)])
+                    tau = float(np.interp(t, times, torques))
+                u_ff = -ratio * ref[3] - tau / (ratio * k_v)
+                x = self._x.Eval(context)
+                u_s = ca * u_ff - K @ (x[0:4] - ca * ref)
+                u_c = sa * u_ff - K @ (x[4:8] - sa * ref)
+                state.get_mutable_discrete_state(self._held).set_value([u_s, u_c, 0.0])
+
+        return Tracker()
+
+
+def replay(config: Config, alpha_deg: float, result: "BoundResult", beta_deg=None,
+           duration_s: float = 5.0):
+    """The trajectory ``result`` as feed-forward with LQR tracking in the 3-D
+    simulation, from beta_deg (default: the trajectory's own); an
+    EpisodeResult."""
+    from .recovery import EpisodeRunner
+
+    def attach(builder, handles):
+        tracker = builder.AddNamedSystem("tracker", TrajectoryTracker(config, alpha_deg, result))
+        builder.Connect(handles.estimator.GetOutputPort("planar_state"),
+                        tracker.get_input_port(0))
+        builder.Connect(tracker.get_output_port(0), handles.residual_input)
+
+    runner = EpisodeRunner(config, "external", attach=attach)
+    beta = result.beta_deg if beta_deg is None else beta_deg
+    return runner.run(alpha_deg, beta, duration_s)

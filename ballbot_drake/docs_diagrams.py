@@ -25,6 +25,8 @@ def diagrams_to_render(config: Config) -> dict:
         "closed_loop_compound": (
             "the compound controller with the residual as an input port (what the gym "
             "adapter drives)", build_diagram(config, "compound")),
+        "closed_loop_mpc": ("the 3-D robot under the constrained MPC (control/mpc.py)",
+                            build_diagram(config, "mpc")),
         "lqr_design_model": ("the planar model closed with the speed loop, which Drake "
                              "linearises for the LQR", build_design_model(config)[0]),
     }

@@ -38,7 +38,7 @@ class EpisodeInputError(ValueError):
 
 def check_episode_args(controller: str, alpha_deg: float, beta_deg: float,
                        duration_s: float) -> None:
-    if controller not in CONTROLLERS:
+    if controller not in CONTROLLERS and controller != "external":
         raise EpisodeInputError(
             f"unknown controller {controller!r}: choose one of {', '.join(CONTROLLERS)}"
         )
@@ -154,8 +154,13 @@ class EpisodeRunner:
     """A diagram and simulator built once, for many episodes."""
 
     def __init__(self, config: Config, controller: str, policy=None, meshcat=None,
-                 log: bool = True):
-        if controller not in CONTROLLERS:
+                 log: bool = True, attach=None):
+        """``attach(builder, handles)``, with controller "external": adds a
+        controller of your own and connects it to ``handles.residual_input``
+        (the virtual-wheel targets) and whatever it reads."""
+        if controller == "external" and attach is None:
+            raise EpisodeInputError("the external controller needs attach(builder, handles)")
+        if controller not in CONTROLLERS and controller != "external":
             raise EpisodeInputError(
                 f"unknown controller {controller!r}: choose one of {', '.join(CONTROLLERS)}"
             )
@@ -166,6 +171,9 @@ class EpisodeRunner:
         self.meshcat = meshcat
         builder = DiagramBuilder()
         self.handles = add_controlled_ballbot(builder, config, controller, policy, meshcat)
+        if attach is not None:
+            attach(builder, self.handles)
+            self.handles.residual_input = None  # connected, not exported
         export_ports(builder, self.handles)
         self._loggers = {}
         if log:

@@ -35,6 +35,10 @@ def add_bound_parser(subparsers) -> None:
                    help="bisection width in degrees (default: %(default)s)")
     p.add_argument("--beta-max", type=number_arg("beta max", positive=True), default=30.0,
                    help="upper end of the bisection, degrees (default: %(default)s)")
+    p.add_argument("--replay", action="store_true",
+                   help="also replay the optimised trajectory from 1 deg below the bound in "
+                        "the 3-D simulation (feed-forward with LQR tracking) and say whether "
+                        "it recovers")
     p.add_argument("--json", action="store_true",
                    help="print one line of JSON (with --alpha) or the rows (--alpha-step)")
     add_config_option(p)
@@ -52,12 +56,14 @@ def _settings(args):
 
 
 def run_bound(args) -> int:
-    from ..bound import beta_bound, bound_directions
+    from ..bound import beta_bound, bound_directions, replay_check
 
     config = config_from(args)
     settings = _settings(args)
     if args.alpha is not None:
         row = beta_bound(config, args.alpha, settings, high_deg=args.beta_max)
+        if args.replay:
+            row |= replay_check(config, row, settings)
         row.pop("trajectory")
         if args.json:
             print(json.dumps(row))
@@ -66,6 +72,8 @@ def run_bound(args) -> int:
                   f"{row['beta_bound_deg']:.2f} deg ({row['solver']}: infeasible from "
                   f"{row['beta_infeasible_deg']:.2f}; {row['checks']} solves, "
                   f"{row['wall_s']:.0f} s)")
+            if args.replay:
+                print(_replay_text(row))
         return 0
     if args.out is None:
         raise UserError("--alpha-step needs --out")
@@ -80,7 +88,7 @@ def run_bound(args) -> int:
             raise UserError(f"not a recovery-map folder (no cells.json): {folder}")
         maps.append(load_map(folder))
     rows = bound_directions(config, args.alpha_step, settings, high_deg=args.beta_max,
-                            progress=not args.json)
+                            progress=not args.json, check_replay=args.replay)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bound.json").write_text(json.dumps(rows, indent=2) + "\n")
     lines = ["alpha_deg,beta_bound_deg,beta_infeasible_deg,solved_at_alpha_deg"]
@@ -92,7 +100,15 @@ def run_bound(args) -> int:
         print(json.dumps(rows))
     else:
         for r in rows:
-            print(f"alpha {r['alpha_deg']:6.1f}: bound {r['beta_bound_deg']:6.2f} deg")
+            print(f"alpha {r['alpha_deg']:6.1f}: bound {r['beta_bound_deg']:6.2f} deg"
+                  + (f"; {_replay_text(r)}" if args.replay else ""))
         print(f"wrote {args.out}/bound.json, bound.csv, bound.png")
     return 0
 
+
+
+def _replay_text(row: dict) -> str:
+    outcome = {True: "recovers", False: f"falls ({row.get('replay_fall_reason')})",
+               None: row.get("replay_note", "not replayed")}[row["replay_recovered"]]
+    return (f"the trajectory from {row['replay_beta_deg']:.2f} deg, replayed in 3-D with LQR "
+            f"tracking: {outcome}")
