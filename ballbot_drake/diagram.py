@@ -33,13 +33,14 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
+    DiscreteTimeDelay,
     MatrixGain,
 )
 
 from .control import GatedResidualHold, MotorDrives, SampleAndHold, design_lqr, omni_jacobian
 from .estimator import Estimator
 from .model import BallbotModel, add_ballbot
-from .params import Config
+from .params import Config, truth_config
 
 CONTROLLERS = ("passive", "lqr", "compound", "mpc")
 BUILDABLE = CONTROLLERS + ("external",)
@@ -58,6 +59,7 @@ class BallbotHandles:
     policy_system: object | None
     visualizer: MeshcatVisualizer | None = None
     mpc_system: object | None = None  # control.mpc.MpcController for "mpc"
+    push_system: object | None = None  # control.truth.Push when config.truth pushes
 
 
 def wheel_speed_selector(model: BallbotModel) -> np.ndarray:
@@ -92,7 +94,10 @@ def add_controlled_ballbot(
         )
     if policy is not None and controller != "compound":
         raise ValueError("a policy is only used by the 'compound' controller")
-    model = add_ballbot(builder, config)
+    # The simulated robot (config.truth applied); the controllers below read
+    # the nominal config.
+    truth = truth_config(config)
+    model = add_ballbot(builder, truth)
     plant = model.plant
     estimator = builder.AddNamedSystem(
         "estimator",
@@ -101,6 +106,13 @@ def add_controlled_ballbot(
     builder.Connect(plant.get_state_output_port(), estimator.get_input_port(0))
     speed = builder.AddNamedSystem("wheel_speed", MatrixGain(wheel_speed_selector(model)))
     builder.Connect(plant.get_state_output_port(), speed.get_input_port())
+    sensed = _add_sensors(builder, config, estimator, speed)
+    push = None
+    if config.truth.push_impulse > 0:
+        from .control.truth import Push
+
+        push = builder.AddNamedSystem("push", Push(config.truth, model.body))
+        builder.Connect(push.get_output_port(), plant.get_applied_spatial_force_input_port())
 
     residual_input = None
     policy_system = None
@@ -114,22 +126,22 @@ def add_controlled_ballbot(
         from .control.mpc import MpcController
 
         mpc = builder.AddNamedSystem("mpc", MpcController(config))
-        builder.Connect(estimator.GetOutputPort("planar_state"), mpc.GetInputPort("planar_state"))
-        builder.Connect(speed.get_output_port(), mpc.GetInputPort("wheel_speed"))
+        builder.Connect(sensed["planar_state"], mpc.GetInputPort("planar_state"))
+        builder.Connect(sensed["wheel_speed"], mpc.GetInputPort("wheel_speed"))
         kinematics = builder.AddNamedSystem(
             "omni_kinematics", MatrixGain(omni_jacobian(config.robot)))
         builder.Connect(mpc.get_output_port(), kinematics.get_input_port())
-        target_source, torque_source = _add_drives(builder, config, kinematics, speed, plant)
+        target_source, torque_source = _add_drives(builder, truth, kinematics, sensed, plant)
     elif controller == "external":
         kinematics = builder.AddNamedSystem(
             "omni_kinematics", MatrixGain(omni_jacobian(config.robot)))
         residual_input = kinematics.get_input_port()
-        target_source, torque_source = _add_drives(builder, config, kinematics, speed, plant)
+        target_source, torque_source = _add_drives(builder, truth, kinematics, sensed, plant)
     else:
         design = design_lqr(config)
         period = config.controller.period
         hold = builder.AddNamedSystem("sample", SampleAndHold(period, 8))
-        builder.Connect(estimator.GetOutputPort("planar_state"), hold.get_input_port())
+        builder.Connect(sensed["planar_state"], hold.get_input_port())
         lqr = builder.AddNamedSystem("lqr", MatrixGain(lqr_gain_matrix(design.K)))
         builder.Connect(hold.get_output_port(), lqr.get_input_port())
         kinematics = builder.AddNamedSystem(
@@ -151,8 +163,7 @@ def add_controlled_ballbot(
                     "residual_hold", GatedResidualHold(
                         config.controller.residual_period, config.controller.residual_gate_deg,
                         rate_s=config.controller.residual_gate_rate_s))
-                builder.Connect(estimator.GetOutputPort("observation"),
-                                hold_residual.GetInputPort("observation"))
+                builder.Connect(sensed["observation"], hold_residual.GetInputPort("observation"))
                 builder.Connect(hold_residual.get_output_port(), lift.get_input_port())
                 residual_input = hold_residual.GetInputPort("u")
             else:
@@ -160,12 +171,11 @@ def add_controlled_ballbot(
 
                 loaded = load_policy(policy) if isinstance(policy, (str, Path)) else policy
                 policy_system = builder.AddNamedSystem("policy", PolicySystem(loaded, config))
-                builder.Connect(estimator.GetOutputPort("observation"),
-                                policy_system.get_input_port(0))
+                builder.Connect(sensed["observation"], policy_system.get_input_port(0))
                 builder.Connect(policy_system.get_output_port(0), lift.get_input_port())
         else:
             builder.Connect(lqr.get_output_port(), kinematics.get_input_port())
-        target_source, torque_source = _add_drives(builder, config, kinematics, speed, plant)
+        target_source, torque_source = _add_drives(builder, truth, kinematics, sensed, plant)
 
     visualizer = None
     if meshcat is not None:
@@ -174,14 +184,40 @@ def add_controlled_ballbot(
             MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 50),
         )
     return BallbotHandles(model, estimator, speed, target_source, torque_source,
-                          residual_input, policy_system, visualizer, mpc)
+                          residual_input, policy_system, visualizer, mpc, push)
 
 
-def _add_drives(builder, config, kinematics, speed, plant):
-    """Motor drives between the kinematics' targets and the plant."""
-    motors = builder.AddNamedSystem("motors", MotorDrives(config.motor))
-    builder.Connect(kinematics.get_output_port(), motors.GetInputPort("target_speed"))
-    builder.Connect(speed.get_output_port(), motors.GetInputPort("wheel_speed"))
+def _add_sensors(builder, config, estimator, speed) -> dict:
+    """The ports the controllers and drives read: the estimator's and the
+    measured wheel speeds, through ``NoisySensors`` when config.truth has
+    sensor noise."""
+    from .control.truth import NoisySensors, has_noise
+
+    ports = {"planar_state": estimator.GetOutputPort("planar_state"),
+             "observation": estimator.GetOutputPort("observation"),
+             "wheel_speed": speed.get_output_port()}
+    if not has_noise(config.truth):
+        return ports
+    noise = builder.AddNamedSystem("sensor_noise", NoisySensors(
+        config.truth, config.controller.period, config.robot.ball_radius))
+    for name, port in ports.items():
+        builder.Connect(port, noise.GetInputPort(name))
+    return {name: noise.GetOutputPort(name) for name in ports}
+
+
+def _add_drives(builder, truth, kinematics, sensed, plant):
+    """Motor drives (the simulated robot's, ``truth``) between the
+    kinematics' targets and the plant, the targets ``truth.delay_steps``
+    plant steps late."""
+    motors = builder.AddNamedSystem("motors", MotorDrives(truth.motor))
+    target = kinematics.get_output_port()
+    if truth.truth.delay_steps > 0:
+        delay = builder.AddNamedSystem("loop_delay", DiscreteTimeDelay(
+            truth.contact.time_step, truth.truth.delay_steps, 3))
+        builder.Connect(target, delay.get_input_port())
+        target = delay.get_output_port()
+    builder.Connect(target, motors.GetInputPort("target_speed"))
+    builder.Connect(sensed["wheel_speed"], motors.GetInputPort("wheel_speed"))
     builder.Connect(motors.get_output_port(0), plant.get_actuation_input_port())
     return kinematics.get_output_port(), motors.get_output_port(0)
 

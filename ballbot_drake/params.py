@@ -22,6 +22,7 @@ Sources used below (abbreviated in the comments):
   reason is given beside the number.
 """
 
+import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -203,6 +204,45 @@ class MpcParams:
 
 
 @dataclass
+class TruthParams:
+    """The simulated robot where it differs from the model the controllers
+    were designed on.  The LQR, the MPC, the planar model and the policy's
+    observation scaling read the nominal sections above; the plant, the
+    drives and the sensors read these on top (``truth_config``).  Factors
+    multiply the nominal value (1 = as modelled)."""
+
+    body_mass: float = 1.0  # robot.mass_above_ball
+    com_height: float = 1.0  # robot.com_height
+    ball_mass: float = 1.0  # robot.ball_mass and ball_inertia (the same shell)
+    body_inertia: float = 1.0  # the body's inertia (its cylinder's size by sqrt)
+    ball_radius: float = 1.0  # robot.ball_radius
+    floor_friction: float = 1.0  # contact.floor_static/dynamic_friction
+    roller_friction: float = 1.0  # contact.roller_static/dynamic_friction
+    torque_constant: float = 1.0  # motor.torque_constant (torque per ampere)
+    current_limit: float = 1.0  # motor.current_limit
+    # Sensor noise on what the estimator reports, Gaussian, drawn each
+    # balance period from noise_seed (sigma; 0 = none).
+    tilt_noise_deg: float = 0.0  # on each tilt component
+    rate_noise_deg_s: float = 0.0  # on each tilt rate
+    velocity_noise: float = 0.0  # m/s, on the ball velocity
+    wheel_speed_noise: float = 0.0  # rad/s, on each measured wheel speed
+    noise_seed: int = 0
+    # Extra loop delay: the drives get their targets this many plant steps late.
+    delay_steps: int = 0
+    # A push: an impulse on the body (N s, horizontal, toward push_direction_deg
+    # from +x), spread over push_duration_s from push_time_s (no push if 0).
+    push_impulse: float = 0.0  # N s
+    push_direction_deg: float = 0.0
+    push_along_alpha: bool = False  # push toward each episode's alpha instead
+    push_time_s: float = 1.0
+    push_duration_s: float = 0.02
+
+
+_TRUTH_FACTORS = ("body_mass", "com_height", "ball_mass", "body_inertia", "ball_radius",
+                  "floor_friction", "roller_friction", "torque_constant", "current_limit")
+
+
+@dataclass
 class EpisodeParams:
     """A recovery episode and how its outcome is judged."""
 
@@ -244,6 +284,7 @@ class Config:
     motor: MotorParams = field(default_factory=MotorParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     mpc: MpcParams = field(default_factory=MpcParams)
+    truth: TruthParams = field(default_factory=TruthParams)
     episode: EpisodeParams = field(default_factory=EpisodeParams)
     gym: GymParams = field(default_factory=GymParams)
 
@@ -291,6 +332,7 @@ def validate(config: Config) -> Config:
         ("motor", m),
         ("controller", k),
         ("mpc", config.mpc),
+        ("truth", config.truth),
         ("episode", e),
         ("gym", g),
     ):
@@ -373,6 +415,16 @@ def validate(config: Config) -> Config:
              f"must be one of {_BALL_FLOOR}, got {c.ball_floor_contact!r}")
     _require(0 <= k.residual_gate_deg < 45, "controller.residual_gate_deg",
              f"must lie in [0, 45) degrees, got {k.residual_gate_deg}")
+    t = config.truth
+    for name in _TRUTH_FACTORS:
+        value = getattr(t, name)
+        _require(0 < value <= 10, f"truth.{name}", f"must be a factor in (0, 10], got {value}")
+    for name in ("tilt_noise_deg", "rate_noise_deg_s", "velocity_noise", "wheel_speed_noise",
+                 "push_impulse", "push_time_s", "push_duration_s"):
+        _nonnegative(getattr(t, name), f"truth.{name}")
+    _require(0 <= t.delay_steps <= 1000, "truth.delay_steps",
+             f"must lie in [0, 1000] plant steps, got {t.delay_steps}")
+    _require(t.push_duration_s > 0, "truth.push_duration_s", "must be positive")
     mp = config.mpc
     _require(1 <= mp.horizon_steps <= 500, "mpc.horizon_steps",
              f"must lie in [1, 500], got {mp.horizon_steps}")
@@ -422,6 +474,31 @@ def validate(config: Config) -> Config:
     _require(all(math.isfinite(a) for a in g.eval_alphas_deg), "gym.eval_alphas_deg",
              f"must be finite, got {g.eval_alphas_deg}")
     return config
+
+
+def truth_config(config: Config) -> Config:
+    """The configuration of the simulated robot: the nominal one with the
+    ``truth`` factors applied (the same object when every factor is 1)."""
+    t = config.truth
+    if all(getattr(t, name) == 1.0 for name in _TRUTH_FACTORS):
+        return config
+    out = copy.deepcopy(config)
+    r, c, m = out.robot, out.contact, out.motor
+    r.mass_above_ball *= t.body_mass
+    r.com_height *= t.com_height
+    r.ball_mass *= t.ball_mass
+    r.ball_inertia *= t.ball_mass * t.ball_radius ** 2
+    r.ball_radius *= t.ball_radius
+    scale = math.sqrt(t.body_inertia)
+    r.body_inertia_radius *= scale
+    r.body_inertia_height *= scale
+    c.floor_static_friction *= t.floor_friction
+    c.floor_dynamic_friction *= t.floor_friction
+    c.roller_static_friction *= t.roller_friction
+    c.roller_dynamic_friction *= t.roller_friction
+    m.torque_constant *= t.torque_constant
+    m.current_limit *= t.current_limit
+    return out
 
 
 def load_config(path: str | Path | None = None) -> Config:

@@ -223,3 +223,34 @@ def bound_area_deg2(rows) -> float:
     (as the maps count their cells)."""
     n = len(rows)
     return float(sum(0.5 * (2 * np.pi / n) * r["beta_bound_deg"] ** 2 for r in rows))
+
+
+def plot_robustness(rows, path) -> Path:
+    """Recovered fraction against each perturbation, one line per controller."""
+    names = list(dict.fromkeys(r["perturbation"] for r in rows))
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    cols = min(5, len(names))
+    nrows = int(np.ceil(len(names) / cols))
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.8 * nrows), squeeze=False)
+    for ax, name in zip(axes.flat, names):
+        for c in controllers:
+            pts = sorted((r["value"], r["recovered_fraction"]) for r in rows
+                         if r["perturbation"] == name and r["controller"] == c)
+            if pts:
+                x, y = zip(*pts)
+                ax.plot(x, y, marker="o", ms=3, label=c)
+        unit = next(r["unit"] for r in rows if r["perturbation"] == name)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel(unit, fontsize=8)
+        ax.set_ylim(-0.05, 1.05)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(names):]:
+        ax.axis("off")
+    axes.flat[0].set_ylabel("recovered fraction", fontsize=8)
+    axes.flat[0].legend(fontsize=7, frameon=False)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

@@ -13,6 +13,7 @@ episodes on it (maps and training reuse one); ``run_episode`` is the
 one-shot form.
 """
 
+import copy
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -26,7 +27,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from .diagram import CONTROLLERS, add_controlled_ballbot, export_ports
 from .estimator import StateIndex, inclination
-from .params import Config, dump_config
+from .params import Config, dump_config, truth_config
 
 MAX_BETA_DEG = 60.0
 LOG_PERIOD = 0.01  # s, the time series kept for plots
@@ -243,6 +244,8 @@ class EpisodeRunner:
         mpc = self.handles.mpc_system
         if mpc is not None:
             mpc.problem.reset()
+        if self.handles.push_system is not None and self.config.truth.push_along_alpha:
+            self.handles.push_system.set_direction(alpha_deg)
         if stop_on_fall:
             self.simulator.set_monitor(self._monitor)
         else:
@@ -362,9 +365,15 @@ def settled_state(config: Config) -> SettledState:
     then keeps the sinks of ball and body, zeroes every velocity, puts the
     body exactly upright and the ball back over the origin.
     """
-    key = dump_config(config)
+    # The robot settles without sensor noise, delay or push (its factors stay).
+    quiet = copy.deepcopy(config)
+    t = quiet.truth
+    t.tilt_noise_deg = t.rate_noise_deg_s = t.velocity_noise = t.wheel_speed_noise = 0.0
+    t.delay_steps, t.push_impulse = 0, 0.0
+    key = dump_config(quiet)
     if key in _SETTLED:
         return _SETTLED[key]
+    config = quiet
     builder = DiagramBuilder()
     handles = add_controlled_ballbot(builder, config, "lqr")
     diagram = builder.Build()
@@ -373,7 +382,7 @@ def settled_state(config: Config) -> SettledState:
     plant = handles.model.plant
     plant_context = plant.GetMyMutableContextFromRoot(context)
     ball, body = handles.model.ball, handles.model.body
-    R = config.robot.ball_radius
+    R = truth_config(config).robot.ball_radius
     plant.SetFreeBodyPose(plant_context, ball, RigidTransform([0, 0, R]))
     plant.SetFreeBodyPose(plant_context, body, RigidTransform([0, 0, R]))
     simulator.AdvanceTo(SETTLE_TIME)

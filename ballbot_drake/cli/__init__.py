@@ -9,10 +9,11 @@
     ballbot compare    LQR and compound maps side by side
     ballbot demo       the main job: maps, comparison, time figures, replays
     ballbot bound      the physical limit of recovery (trajectory optimisation)
+    ballbot robustness the controllers against a robot that differs from their model
 
 One module a command group: ``simulate.py``, ``design.py``, ``diagrams.py``,
 ``train.py`` (train, evaluate), ``maps.py`` (recovery-map, compare),
-``bound.py`` and ``demo.py``, each with its ``add_*_parser(subparsers)`` (which sets
+``bound.py``, ``robustness.py`` and ``demo.py``, each with its ``add_*_parser(subparsers)`` (which sets
 ``func``) and its ``run_*(args) -> exit code``; what they share (the
 one-line parser and errors, --config, the grid and backend options) is in
 ``common.py``.  They import ``common`` and the library, never each other;
@@ -32,6 +33,7 @@ from .demo import add_demo_parser
 from .design import add_design_parser
 from .diagrams import add_diagrams_parser
 from .maps import add_maps_parsers
+from .robustness import add_robustness_parser
 from .simulate import add_simulate_parser
 
 
@@ -55,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_maps_parsers(sub)
     add_demo_parser(sub)
     add_bound_parser(sub)
+    add_robustness_parser(sub)
     return parser
 
 

@@ -171,6 +171,7 @@ class MpcProblem:
         self.failures = 0
         self.unconstrained = 0
         self.commands: list[tuple[np.ndarray, np.ndarray]] = []  # (w measured, u) per solve
+        self.called: list[bool] = []  # per solve: was a QP solver called (a limit active)?
 
     def reset(self) -> None:
         self.guess[:] = 0.0
@@ -178,6 +179,7 @@ class MpcProblem:
         self.failures = 0
         self.unconstrained = 0
         self.commands.clear()
+        self.called.clear()
 
     def stats(self) -> dict:
         """Solves since the last reset: count, wall ms (median, p95, max),
@@ -224,7 +226,9 @@ class MpcProblem:
         U = self.M @ x0
         g = self.G @ U
         self._ok = True
-        if np.all(g >= self.lb) and np.all(g <= self.ub):
+        free = bool(np.all(g >= self.lb) and np.all(g <= self.ub))
+        self.called.append(not free)
+        if free:
             self.unconstrained += 1
         else:
             result = self.solver.Solve(self.prog, self.guess, self.options)
