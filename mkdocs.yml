@@ -39,6 +39,7 @@ nav:
   - The gym adapter: gym.md
   - Training (DDPG): training.md
   - Results: results.md
+  - Robustness: robustness.md
   - Benchmarks: benchmarks.md
   - API reference:
       - ballbot_drake.params: api/params.md
@@ -46,6 +47,8 @@ nav:
       - ballbot_drake.control: api/control.md
       - ballbot_drake.recovery: api/recovery.md
       - ballbot_drake.sweep: api/sweep.md
+      - ballbot_drake.bound: api/bound.md
+      - ballbot_drake.robustness: api/robustness.md
       - ballbot_drake.policy: api/policy.md
       - ballbot_drake.gym_env: api/gym_env.md
       - ballbot_drake.training.ddpg: api/ddpg.md

@@ -1,7 +1,7 @@
 """The physical limit of recovery: the largest tilt any controller could undo.
 
-For a direction alpha, ``beta_bound`` bisects on the initial tilt beta; each
-step asks trajectory optimisation (Drake's ``DirectCollocation`` on the
+For a direction alpha, ``beta_bound`` searches the initial tilt beta (a
+scan, then a refinement above the largest success); each step asks trajectory optimisation (Drake's ``DirectCollocation`` on the
 paper's planar model, solved by SNOPT or IPOPT) whether some torque history
 takes the robot from beta at rest to upright at rest, under
 
@@ -21,15 +21,17 @@ normal forces from the body's acceleration (its Newton equation), so every
 constraint is a function of the collocation state and input.
 
 What makes it an upper bound, and what does not (docs/results.md):
-- relaxations (the bound may be higher than any controller reaches): torque
-  is commanded directly, not through the drives' speed loop; the whole
+- relaxations (the bound may be higher than any controller reaches): the
+  drives may add a torque about the body's axis (the ball spins about it,
+  the body counter-spins; nothing in the plane changes) to share the
+  traction among the wheels; torque is commanded directly, not through the drives' speed loop; the whole
   torque history is known in advance (no feedback delay, no estimator, no
   sampling); static friction coefficients; massless wheels and rollers;
   rigid contacts (no compliance, no wheel bouncing);
 - restrictions (the bound may be lower than the true limit): the motion stays
   in the plane of alpha (no yaw, no sideways excursion), the ball rolls
   without slipping on the floor, and a local solver's "infeasible" is not a
-  proof; the bisection keeps the largest beta the solver could reach.
+  proof; the search keeps the largest beta the solver could reach.
 """
 
 import math
@@ -47,6 +49,9 @@ from .planar import PlanarBallbot_, accelerations, planar_params
 from .sdf import wheel_geometry
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
+# N m: the largest torque about the body's axis the drives may add (the ball
+# then spins about it; a bound on a variable that would otherwise be free).
+YAW_TORQUE_MAX = 50.0
 
 
 @dataclass(frozen=True)
@@ -58,9 +63,9 @@ class BoundSettings:
     max_step_s: float = 0.1  # the horizon is at most (knots - 1) * max_step_s
     final_tilt_deg: float = 0.0  # upright at the end, at rest
     solver: str = "snopt"
-    tolerance_deg: float = 0.25  # bisection stops at this width
+    tolerance_deg: float = 0.5  # the refinement's step above the scan's largest success
     # A solve that has not converged by then counts as infeasible.
-    max_major_iterations: int = 1000
+    max_major_iterations: int = 500
 
 
 class WheelLoads:
@@ -87,6 +92,9 @@ class WheelLoads:
         # Torque on the ball from drive forces F: sum c_i x d_i F_i = -tau e_p.
         T = np.cross(c, d).T  # 3 x 3, columns c_i x d_i
         self.F_per_tau = -np.linalg.solve(T, self.e_p)  # F = F_per_tau * tau
+        # A torque about the body's axis (the ball spins about it; nothing in
+        # the plane changes): the drives may add one to share the traction.
+        self.F_per_yaw = np.linalg.solve(T, np.array([0.0, 0.0, 1.0]))
         # Normal forces: sum(-N_i n_i + F_i d_i) = f (force on the ball, body frame)
         self.N_matrix = np.linalg.inv(-n.T)  # N = N_matrix (f - d^T F)
         self.d = d
@@ -101,7 +109,7 @@ class WheelLoads:
         self.wheel_load = self.p.m_body * self.p.g / 3  # N, a wheel's share at rest
         self.floor_load = (self.p.m_body + self.p.m_ball) * self.p.g
 
-    def forces(self, x, tau, qdd=None):
+    def forces(self, x, tau, qdd=None, yaw=0.0):
         """(N (3), F (3), motor torques (3), wheel speeds (3), floor force
         [horizontal, vertical]) for state x = [theta, phi, theta', phi'] and
         the accelerations ``qdd`` (by default those of the planar model)."""
@@ -124,7 +132,7 @@ class WheelLoads:
         f_hB = c * f_h - s * f_v
         f_zB = s * f_h + c * f_v
         f_body = [f_hB * self.h[k] + f_zB * (1.0 if k == 2 else 0.0) for k in range(3)]
-        F = [self.F_per_tau[i] * tau for i in range(3)]
+        F = [self.F_per_tau[i] * tau + self.F_per_yaw[i] * yaw for i in range(3)]
         rhs = [f_body[k] - sum(self.d[i][k] * F[i] for i in range(3)) for k in range(3)]
         N = [sum(self.N_matrix[i][k] * rhs[k] for k in range(3)) for i in range(3)]
         torque = [self.r_w * F[i] for i in range(3)]
@@ -134,8 +142,8 @@ class WheelLoads:
         floor_v = -f_v + p.m_ball * p.g
         return N, F, torque, omega, (floor_h, floor_v)
 
-    def rows(self, x, tau, qdd=None):
-        N, F, torque, omega, (fh, fv) = self.forces(x, tau, qdd)
+    def rows(self, x, tau, qdd=None, yaw=0.0):
+        N, F, torque, omega, (fh, fv) = self.forces(x, tau, qdd, yaw)
         # Each row is scaled to order one (forces by the weight they carry,
         # torques by the current limit): SNOPT converges far better so.
         fw = 1.0 / self.wheel_load
@@ -241,7 +249,9 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
         qdd = prog.NewContinuousVariables(2, f"qdd{k}")
         for row in dynamics_residual(p, x, tau, qdd):
             prog.AddConstraint(row / p.gamma1, 0.0, 0.0)
-        for row in loads.rows(x, tau, qdd):
+        yaw = prog.NewContinuousVariables(1, f"yaw{k}")[0]
+        prog.AddBoundingBoxConstraint(-YAW_TORQUE_MAX, YAW_TORQUE_MAX, yaw)
+        for row in loads.rows(x, tau, qdd, yaw):
             prog.AddConstraint(row, 0.0, np.inf)
     # Any feasible motion will do; a small effort cost keeps it smooth.
     dircol.AddRunningCost(1e-3 * dircol.input()[0] ** 2)
@@ -276,32 +286,60 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
 
 
 def beta_bound(config: Config, alpha_deg: float, settings: BoundSettings = BoundSettings(),
-               low_deg: float = 1.0, high_deg: float = 40.0, progress=None) -> dict:
-    """Bisection on beta; returns the largest feasible beta and its trajectory."""
+               high_deg: float = 30.0, step_deg: float = 2.0, give_up_after: int = 3,
+               progress=None) -> dict:
+    """The largest beta from which a recovery was found.
+
+    A local solver's failure is not a proof of infeasibility, and SNOPT does
+    fail on some feasible problems (its iteration limit) while solving
+    larger tilts, so the search does not bisect: it scans beta = step,
+    2 step, ... (each from the LQR's guess, then from the last trajectory
+    found if that fails) until ``give_up_after`` tilts in a row fail, then
+    refines above the largest success by ``settings.tolerance_deg``.  Every
+    success is a certificate (a trajectory meeting every constraint of the
+    model); the result is the largest certified tilt, and
+    ``beta_infeasible_deg`` the smallest tilt above it that failed.
+    """
     checks = []
-    best = check_recovery(config, alpha_deg, low_deg, settings)
-    checks.append(best)
-    if not best.feasible:  # not even low_deg: report 0 (below the bisection's range)
-        return {"alpha_deg": float(alpha_deg), "beta_bound_deg": 0.0,
-                "beta_infeasible_deg": float(low_deg), "solver": settings.solver,
-                "checks": 1, "wall_s": float(best.wall_s), "trajectory": None}
-    lo, hi = low_deg, high_deg
-    top = check_recovery(config, alpha_deg, hi, settings, guess=best)
-    checks.append(top)
-    if top.feasible:
-        best, lo = top, hi
-    while hi - lo > settings.tolerance_deg and not top.feasible:
-        mid = 0.5 * (lo + hi)
-        r = check_recovery(config, alpha_deg, mid, settings, guess=best)
+
+    def attempt(beta, best):
+        r = check_recovery(config, alpha_deg, beta, settings)
         checks.append(r)
+        if not r.feasible and best is not None:
+            r = check_recovery(config, alpha_deg, beta, settings, guess=best)
+            checks.append(r)
         if progress is not None:
             progress(r)
+        return r
+
+    best, failed_above, fails = None, None, 0
+    beta = step_deg
+    while beta <= high_deg + 1e-9 and fails < give_up_after:
+        r = attempt(beta, best)
         if r.feasible:
-            best, lo = r, mid
+            best, fails, failed_above = r, 0, None
         else:
-            hi = mid
+            fails += 1
+            failed_above = beta if failed_above is None else failed_above
+        beta += step_deg
+    if best is None:
+        return {"alpha_deg": float(alpha_deg), "beta_bound_deg": 0.0,
+                "beta_infeasible_deg": float(step_deg), "solver": settings.solver,
+                "checks": len(checks), "wall_s": float(sum(c.wall_s for c in checks)),
+                "trajectory": None}
+    lo = best.beta_deg
+    top = failed_above if failed_above is not None else high_deg
+    beta = lo + settings.tolerance_deg
+    while beta < top - 1e-9:
+        r = attempt(beta, best)
+        if r.feasible:
+            best, lo = r, beta
+        else:
+            top = beta
+            break
+        beta += settings.tolerance_deg
     return {"alpha_deg": float(alpha_deg), "beta_bound_deg": float(lo),
-            "beta_infeasible_deg": float(hi), "solver": settings.solver,
+            "beta_infeasible_deg": float(top), "solver": settings.solver,
             "checks": len(checks), "wall_s": float(sum(c.wall_s for c in checks)),
             "trajectory": best}
 

@@ -425,6 +425,14 @@ def validate(config: Config) -> Config:
     _require(0 <= t.delay_steps <= 1000, "truth.delay_steps",
              f"must lie in [0, 1000] plant steps, got {t.delay_steps}")
     _require(t.push_duration_s > 0, "truth.push_duration_s", "must be positive")
+    # Drake's pair rule 2ab/(a+b), with the ball given the rollers' friction
+    # (model.py): a floor friction needs a ball friction above half of it.
+    for kind in ("static", "dynamic"):
+        floor = getattr(c, f"floor_{kind}_friction") * t.floor_friction
+        roller = getattr(c, f"roller_{kind}_friction") * t.roller_friction
+        _require(2 * roller > floor, "truth.roller_friction",
+                 f"the simulated rollers' {kind} friction ({roller:g}) must exceed half the "
+                 f"floor's ({floor:g}): Drake combines frictions as 2ab/(a+b)")
     mp = config.mpc
     _require(1 <= mp.horizon_steps <= 500, "mpc.horizon_steps",
              f"must lie in [1, 500], got {mp.horizon_steps}")

@@ -194,7 +194,7 @@ def plot_bound(rows, maps, path) -> Path:
     closed curve over each recovery map in ``maps`` (or alone)."""
     alphas = np.radians([r["alpha_deg"] for r in rows] + [rows[0]["alpha_deg"] + 360.0])
     bounds = [r["beta_bound_deg"] for r in rows] + [rows[0]["beta_bound_deg"]]
-    beta_max = max(max(bounds) + 2.0, *[m.grid.beta_max + m.grid.beta_step / 2 for m in maps])
+    beta_max = max([max(bounds) + 2.0] + [m.grid.beta_max + m.grid.beta_step / 2 for m in maps])
     panels = maps or [None]
     fig = plt.figure(figsize=(5.2 * len(panels), 5.6))
     for k, result in enumerate(panels):

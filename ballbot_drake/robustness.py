@@ -45,7 +45,10 @@ PERTURBATIONS = {
     "ball_mass": Perturbation("ball_mass", (0.5, 0.75, 1.0, 1.5, 2.0), "factor"),
     "body_inertia": Perturbation("body_inertia", (0.5, 0.75, 1.0, 1.5, 2.0), "factor"),
     "floor_friction": Perturbation("floor_friction", (0.25, 0.5, 0.75, 1.0), "factor"),
-    "roller_friction": Perturbation("roller_friction", (0.25, 0.5, 0.75, 1.0), "factor"),
+    # Not below 0.6: Drake combines the ball's friction with the floor's and
+    # the rollers' by 2ab/(a+b), and the model gives the ball the rollers' own
+    # (model.py), so the floor's 0.9 needs a ball friction above 0.45.
+    "roller_friction": Perturbation("roller_friction", (0.6, 0.75, 0.9, 1.0), "factor"),
     "current_limit": Perturbation("current_limit", (0.5, 0.75, 1.0, 1.25), "factor"),
     "tilt_noise": Perturbation("tilt_noise_deg", (0.0, 0.1, 0.25, 0.5, 1.0), "deg (sigma)"),
     "delay": Perturbation("delay_steps", (0.0, 0.01, 0.02, 0.04), "s"),

@@ -1,9 +1,10 @@
 """Is the plant step converged at the recovery edge?  Maps at several steps.
 
-    python benchmarks/edge_convergence.py [--steps S ...] [--compound] [--config FILE]
+    python benchmarks/edge_convergence.py [--steps S ...] [--compound] [--mpc] [--config FILE]
         [--alpha-step 30 --beta-max 18 --beta-step 2] [--workers N] [--out DIR]
 
-Maps the LQR (and with --compound also the shipped compound policy) on one
+Maps the LQR (with --compound also the shipped compound policy, with --mpc
+the constrained MPC) on one
 grid at each plant step (default: the configuration's step and a reference
 4 times finer) and prints, for each, the recovered cells, the area and the
 recovery edge by direction, then every step against the finest: the cells
@@ -32,6 +33,8 @@ def main() -> None:
     parser.add_argument("--config", help="a parameter YAML (default: the defaults)")
     parser.add_argument("--compound", action="store_true",
                         help="also map the shipped compound policy")
+    parser.add_argument("--mpc", action="store_true", help="also map the constrained MPC")
+    parser.add_argument("--no-lqr", action="store_true", help="skip the LQR")
     parser.add_argument("--alpha-step", type=float, default=30.0)
     parser.add_argument("--beta-max", type=float, default=18.0)
     parser.add_argument("--beta-step", type=float, default=2.0)
@@ -45,7 +48,8 @@ def main() -> None:
     if any(not (0 < s <= 0.02) for s in args.steps):
         parser.error("each step must lie in (0, 0.02] seconds")
     grid = Grid(args.alpha_step, args.beta_max, args.beta_step)
-    controllers = ["lqr"] + (["compound"] if args.compound else [])
+    controllers = ([] if args.no_lqr else ["lqr"]) + (["compound"] if args.compound else []) \
+        + (["mpc"] if args.mpc else [])
     steps = sorted(set(args.steps), reverse=True)
 
     with tempfile.TemporaryDirectory() as tmp:

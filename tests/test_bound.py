@@ -71,15 +71,16 @@ def _bound_cli(*args):
 
 
 def test_bound_cli_json_line():
-    proc = _bound_cli("--alpha", "90", "--json", "--tolerance", "2")
+    proc = _bound_cli("--alpha", "90", "--json", "--tolerance", "2", "--beta-max", "14")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 1
     row = json.loads(lines[0])
     assert {"alpha_deg", "beta_bound_deg", "solver"} <= set(row)
     assert row["solver"] == "snopt" and row["alpha_deg"] == 90.0
-    # The LQR and the MPC recover 13 deg toward a wheel: the bound is above.
-    assert 13.0 < row["beta_bound_deg"] < row["beta_infeasible_deg"] <= 30.0
+    # The LQR and the MPC recover 13 deg toward a wheel: recoveries from
+    # above it are found (up to the largest tilt tried here, 14 deg).
+    assert row["beta_bound_deg"] == 14.0
 
 
 @pytest.mark.parametrize("args, says", [

@@ -10,10 +10,11 @@ from .common import UserError, add_config_option, config_from, number_arg
 def add_bound_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "bound", help="the physical limit of recovery (trajectory optimisation)",
-        description="For a direction alpha, bisect on the initial tilt beta: is there a "
-                    "torque history that takes the robot from beta at rest to upright at "
-                    "rest under the drives' limits and the wheels' and floor's traction "
-                    "(normal forces >= 0, friction cones)? DirectCollocation on the planar "
+        description="For a direction alpha, the largest initial tilt beta (a scan by 2 deg, "
+                    "refined by --tolerance) from which a torque history was found that "
+                    "takes the robot from beta at rest to upright at rest under the drives' "
+                    "limits and the wheels' and floor's traction (normal forces >= 0, "
+                    "friction cones). DirectCollocation on the planar "
                     "model in the plane of alpha, solved by SNOPT or IPOPT. With --alpha: one "
                     "direction; with --alpha-step: all directions (the robot's three-fold and "
                     "mirror symmetry fills in the rest), written to --out with bound.json, "
@@ -31,10 +32,10 @@ def add_bound_parser(subparsers) -> None:
                    help="nonlinear solver from the Drake wheel (default: %(default)s)")
     p.add_argument("--knots", type=int, default=31,
                    help="collocation knots (default: %(default)s)")
-    p.add_argument("--tolerance", type=number_arg("tolerance", positive=True), default=0.25,
-                   help="bisection width in degrees (default: %(default)s)")
+    p.add_argument("--tolerance", type=number_arg("tolerance", positive=True), default=0.5,
+                   help="the refinement's step, degrees (default: %(default)s)")
     p.add_argument("--beta-max", type=number_arg("beta max", positive=True), default=30.0,
-                   help="upper end of the bisection, degrees (default: %(default)s)")
+                   help="the largest tilt tried, degrees (default: %(default)s)")
     p.add_argument("--replay", action="store_true",
                    help="also replay the optimised trajectory from 1 deg below the bound in "
                         "the 3-D simulation (feed-forward with LQR tracking) and say whether "

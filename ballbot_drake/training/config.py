@@ -120,6 +120,29 @@ class TrainConfig:
 
 
 @dataclass
+class DomainRandomization:
+    """Train on robots that differ from the model (``config.truth``): before
+    training, ``variants`` robots are drawn, each factor and noise uniform in
+    its [low, high] (from ``seed``); each episode runs on one of them, picked
+    with the episode's seed.  ``variants`` 0 is off: the paper's setting."""
+
+    variants: int = 0
+    seed: int = 0
+    body_mass: list[float] = field(default_factory=lambda: [1.0, 1.0])  # factors
+    com_height: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    body_inertia: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    floor_friction: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    roller_friction: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    current_limit: list[float] = field(default_factory=lambda: [1.0, 1.0])
+    tilt_noise_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])  # sigma
+    delay_steps: list[int] = field(default_factory=lambda: [0, 0])  # plant steps
+
+
+DR_FACTORS = ("body_mass", "com_height", "body_inertia", "floor_friction", "roller_friction",
+              "current_limit")
+
+
+@dataclass
 class TrainingConfig:
     env_id: str = "BallbotRecovery-v0"
     # A YAML file of the project's parameters (ballbot_drake/params.py) for
@@ -128,6 +151,7 @@ class TrainingConfig:
     env_config: str = ""
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+    domain_randomization: DomainRandomization = field(default_factory=DomainRandomization)
 
 
 # --------------------------------------------------------------------------
@@ -250,6 +274,20 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
              f"must be a non-empty environment id, got {config.env_id!r}")
     _require(config.env_config == "" or Path(config.env_config).is_file(), "env_config",
              f"must name an existing YAML file (or be empty), got {config.env_config!r}")
+
+    dr = config.domain_randomization
+    _require(isinstance(dr.variants, int) and 0 <= dr.variants <= 64,
+             "domain_randomization.variants", f"must lie in [0, 64], got {dr.variants!r}")
+    for name in DR_FACTORS + ("tilt_noise_deg", "delay_steps"):
+        lo_hi = getattr(dr, name)
+        _require(len(lo_hi) == 2 and all(_number(v) for v in lo_hi) and lo_hi[0] <= lo_hi[1],
+                 f"domain_randomization.{name}", f"must be a range [low, high], got {lo_hi!r}")
+        low_ok = lo_hi[0] > 0 if name in DR_FACTORS else lo_hi[0] >= 0
+        _require(low_ok, f"domain_randomization.{name}",
+                 f"must be {'positive' if name in DR_FACTORS else 'non-negative'}, "
+                 f"got {lo_hi!r}")
+    _require(dr.variants == 0 or config.env_id.startswith("Ballbot"),
+             "domain_randomization.variants", "randomises the Ballbot environments only")
 
     _require(len(d.hidden_sizes) >= 1 and all(n >= 1 for n in d.hidden_sizes),
              "ddpg.hidden_sizes",

@@ -84,8 +84,18 @@ def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]
     t = config.train
     cpus = sorted(allowed_cpus()) if t.async_env and t.pin_cpus else []
     env_cpu, loop_cpu = (cpus[-1], cpus[0]) if len(cpus) >= 2 else (None, None)
-    env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu,
-                   allocator=t.env_allocator)
+    if config.domain_randomization.variants > 0:
+        # Training on randomised robots (training/randomized_env.py); the
+        # evaluation stays on the nominal one.
+        if t.async_env:
+            raise TrainingError("domain_randomization does not run with train.async_env")
+        from ballbot_drake.training.randomized_env import RandomizedEnv
+
+        make_env(config.env_id, config.env_config).close()  # the id and config check out
+        env = RandomizedEnv(config.domain_randomization, config.env_config or None)
+    else:
+        env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu,
+                       allocator=t.env_allocator)
     eval_env = make_env(config.env_id, config.env_config)
     return env, eval_env, loop_cpu
 

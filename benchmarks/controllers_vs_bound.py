@@ -1,0 +1,75 @@
+"""LQR, compound and MPC against the physical limit: the table of docs/results.md.
+
+    ballbot compare --mpc --alpha-step 15 --beta-max 20 --beta-step 1 --out cmp/
+    ballbot bound --alpha-step 15 --replay --out bound/ --maps cmp/lqr cmp/compound cmp/mpc
+    python benchmarks/controllers_vs_bound.py cmp/ bound/
+
+Prints, as Markdown: each controller's recovered area and its share of the
+bound's area on the same grid (the cells at or below the bound in each
+direction), and the edge by direction (the largest beta below which every
+tilt is recovered) for the five directions the robot's symmetry makes
+distinct, beside the bound and its 3-D replay.
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def edge(result, alpha):
+    """Largest beta with every beta' <= beta recovered at this alpha."""
+    grid = result.grid
+    i = grid.alphas.index(alpha)
+    rec = result.recovered_grid()[i]
+    last = 0.0
+    for j, beta in enumerate(grid.betas):
+        if not rec[j]:
+            break
+        last = beta
+    return last
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("maps", type=Path, help="ballbot compare --mpc --out folder")
+    parser.add_argument("bound", type=Path, help="ballbot bound --alpha-step --out folder")
+    args = parser.parse_args()
+
+    from ballbot_drake.sweep import cell_areas, load_map
+
+    maps = {name: load_map(args.maps / name) for name in ("lqr", "compound", "mpc")
+            if (args.maps / name / "cells.json").is_file()}
+    rows = {r["alpha_deg"]: r for r in json.loads((args.bound / "bound.json").read_text())}
+    grid = next(iter(maps.values())).grid
+    missing = [a for a in grid.alphas if a not in rows]
+    if missing:
+        raise SystemExit(f"the bound lacks directions {missing}: run it with the maps' "
+                         f"alpha step ({grid.alpha_step:g})")
+    areas = cell_areas(grid)
+    under = np.array([[b <= rows[a]["beta_bound_deg"] + 1e-9 for b in grid.betas]
+                      for a in grid.alphas])
+    bound_area = float((areas * under).sum())
+    print("| controller | recovered cells | area (deg²) | share of the bound's area |")
+    print("|---|---|---|---|")
+    for name, m in maps.items():
+        s = m.summary()
+        print(f"| {name} | {s['recovered_cells']}/{s['cells']} | {s['recovered_area_deg2']:.0f} "
+              f"| {s['recovered_area_deg2'] / bound_area:.0%} |")
+    print(f"| bound | {int(under.sum())}/{under.size} | {bound_area:.0f} | 100% |")
+    print()
+    names = list(maps)
+    print("| α (°) | " + " | ".join(f"{n} edge" for n in names)
+          + " | bound | replay from bound − 1° |")
+    print("|---|" + "---|" * len(names) + "---|---|")
+    for alpha in (90.0, 105.0, 120.0, 135.0, 150.0):
+        r = rows[alpha]
+        rep = {True: "recovers", False: f"falls ({r.get('replay_fall_reason')})",
+               None: r.get("replay_note", "-")}[r.get("replay_recovered")]
+        print(f"| {alpha:g} | " + " | ".join(f"{edge(maps[n], alpha):g}" for n in names)
+              + f" | {r['beta_bound_deg']:.1f} | {rep} |")
+
+
+if __name__ == "__main__":
+    main()
