@@ -205,8 +205,9 @@ def plot_bound(rows, maps, path) -> Path:
             _scatter_map(ax, result.grid, result.recovered_grid(), beta_max,
                          _marker_size(result.grid) * 0.8)
             s = result.summary()
-            title = (f"{result.spec.controller}: {s['recovered_area_deg2']:.0f} deg$^2$ "
-                     f"of the bound's {bound_area_deg2(rows):.0f}")
+            area = bound_area_deg2(rows, result.grid)
+            title = (f"{result.spec.controller}: {s['recovered_area_deg2']:.0f} deg$^2$, "
+                     f"{s['recovered_area_deg2'] / area:.0%} of the bound's {area:.0f}")
         ax.plot(alphas, bounds, color="tab:blue", lw=2.0, label="bound (trajectory opt.)")
         ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.15), fontsize=8, frameon=False)
         ax.set_title(title, fontsize=10)
@@ -217,12 +218,18 @@ def plot_bound(rows, maps, path) -> Path:
     return path
 
 
-def bound_area_deg2(rows) -> float:
-    """The area (deg^2, beta as the radius) inside the bound's curve, with
-    the curve piecewise constant over each direction's share of the circle
-    (as the maps count their cells)."""
-    n = len(rows)
-    return float(sum(0.5 * (2 * np.pi / n) * r["beta_bound_deg"] ** 2 for r in rows))
+def bound_area_deg2(rows, grid=None) -> float:
+    """The area (deg^2, beta as the radius) inside the bound's curve: on a
+    map's ``grid``, the cells at or below the bound in their direction,
+    counted as the maps count theirs (delta alpha * beta * delta beta); without
+    one, the curve piecewise constant over each direction's share."""
+    if grid is None:
+        n = len(rows)
+        return float(sum(0.5 * (2 * np.pi / n) * r["beta_bound_deg"] ** 2 for r in rows))
+    bound = {r["alpha_deg"]: r["beta_bound_deg"] for r in rows}
+    d_alpha = np.radians(grid.alpha_step)
+    return float(sum(d_alpha * b * grid.beta_step for a in grid.alphas for b in grid.betas
+                     if b <= bound.get(a, 0.0) + 1e-9))
 
 
 def plot_robustness(rows, path) -> Path:
