@@ -110,15 +110,17 @@ def _value_folder(value: float) -> str:
 
 def run_perturbation(config: Config, controller: str, policy_path, name: str,
                      values, out_dir, *, workers=None, backend="process", ray_address=None,
-                     progress=True) -> list[dict]:
-    """One row per value: recovered trials and their fraction."""
+                     progress=True, label: str | None = None) -> list[dict]:
+    """One row per value: recovered trials and their fraction; ``label``
+    names the controller in the rows and folders (default: ``controller``)."""
+    label = label or controller
     from .sweep import _run_processes, _run_ray
 
     rows = []
     for value in values:
         cfg = perturbed(config, name, value)
         spec = make_spec(cfg, controller, _GRID, DURATION_S, policy_path)
-        folder = Path(out_dir) / controller / name / _value_folder(value)
+        folder = Path(out_dir) / label / name / _value_folder(value)
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / "cells.jsonl"
         done = {}
@@ -146,7 +148,7 @@ def run_perturbation(config: Config, controller: str, policy_path, name: str,
                     total=len(trials(name)), already=len(trials(name)) - len(todo))
         outcomes = [done[c]["outcome"] == "recovered" for c in trials(name)]
         rows.append({"perturbation": name, "value": float(value),
-                     "unit": PERTURBATIONS[name].unit, "controller": controller,
+                     "unit": PERTURBATIONS[name].unit, "controller": label,
                      "trials": len(outcomes), "recovered": int(sum(outcomes)),
                      "recovered_fraction": float(np.mean(outcomes))})
     return rows

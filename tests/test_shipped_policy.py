@@ -127,3 +127,23 @@ def test_compound_comes_to_rest_after_a_recovery(runner, alpha, beta):
     speed = np.hypot(*np.gradient(traj.ball_xy, traj.time, axis=1))
     assert np.degrees(traj.beta[late]).max() <= 0.3
     assert speed[late].max() <= 0.03
+
+
+def test_the_randomised_policy_ships_loads_and_recovers_where_the_lqr_falls(runner):
+    """training/policies/compound_ddpg_dr.pt (domain randomisation,
+    paper_dr.yaml): its metadata names the ranges it was trained on, and on
+    the nominal robot it recovers two tilts the LQR falls from."""
+    import json
+
+    from ballbot_drake.paths import DEFAULT_POLICY
+    from ballbot_drake.policy import load_policy
+
+    path = DEFAULT_POLICY.parent / "compound_ddpg_dr.pt"
+    meta = json.loads(path.with_suffix(".json").read_text())
+    dr = meta["training_config"]["domain_randomization"]
+    assert dr["variants"] == 8 and dr["body_mass"] == [0.8, 1.2]
+    policy = load_policy(path)
+    compound = runner("compound", policy=policy)
+    for alpha, beta in ((0.0, 11.0), (105.0, 11.0)):
+        assert not runner("lqr").run(alpha, beta, 5.0).recovered
+        assert compound.run(alpha, beta, 5.0).recovered

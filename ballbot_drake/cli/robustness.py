@@ -33,6 +33,8 @@ def add_robustness_parser(subparsers) -> None:
                    help="the controller (default: %(default)s)")
     p.add_argument("--policy", type=Path,
                    help="policy for --controller compound (default: the shipped one)")
+    p.add_argument("--label", help="the controller's name in the rows and the figure "
+                                   "(default: --controller; e.g. compound_dr for another policy)")
     p.add_argument("--perturbation", nargs="+", metavar="NAME",
                    help="perturbations to run (default: all)")
     p.add_argument("--values", nargs="+", type=float, metavar="V",
@@ -76,7 +78,7 @@ def run_robustness(args) -> int:
     rows = []
     for name, values in plan.items():
         rows += run_perturbation(config, args.controller, policy, name, values, args.out,
-                                 **backend)
+                                 label=args.label, **backend)
     args.out.mkdir(parents=True, exist_ok=True)
     everything = merge_rows(load_rows(args.out), rows)
     score = summary_score(everything)
@@ -93,7 +95,7 @@ def run_robustness(args) -> int:
     for r in rows:
         print(f"{r['controller']:<9} {r['perturbation']:<16} {r['value']:>7g} {r['unit']:<12} "
               f"{r['recovered']:>3}/{r['trials']:<3} {r['recovered_fraction']:6.0%}")
-    print(f"score ({args.controller}, mean recovered fraction): "
-          f"{score['overall'][args.controller]:.2f}")
+    label = args.label or args.controller
+    print(f"score ({label}, mean recovered fraction): {score['overall'][label]:.2f}")
     print(f"wrote {args.out}/robustness.json, robustness.csv, robustness.png")
     return 0
