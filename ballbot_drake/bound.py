@@ -1,7 +1,8 @@
 """The physical limit of recovery: the largest tilt any controller could undo.
 
 For a direction alpha, ``beta_bound`` searches the initial tilt beta (a
-scan, then a refinement above the largest success); each step asks trajectory optimisation (Drake's ``DirectCollocation`` on the
+scan, then a refinement above the largest success); each step asks
+trajectory optimisation (Drake's ``DirectCollocation`` on the
 paper's planar model, solved by SNOPT or IPOPT) whether some torque history
 takes the robot from beta at rest to upright at rest, under
 
@@ -24,7 +25,8 @@ What makes it an upper bound, and what does not (docs/results.md):
 - relaxations (the bound may be higher than any controller reaches): the
   drives may add a torque about the body's axis (the ball spins about it,
   the body counter-spins; nothing in the plane changes) to share the
-  traction among the wheels; torque is commanded directly, not through the drives' speed loop; the whole
+  traction among the wheels; torque is commanded directly, not through the
+  drives' speed loop; the whole
   torque history is known in advance (no feedback delay, no estimator, no
   sampling); static friction coefficients; massless wheels and rollers;
   rigid contacts (no compliance, no wheel bouncing);
@@ -40,8 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import cos, sin
-from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 from pydrake.planning import DirectCollocation
+from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 from pydrake.trajectories import PiecewisePolynomial
 
 from .params import Config

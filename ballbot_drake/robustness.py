@@ -137,7 +137,7 @@ def run_perturbation(config: Config, controller: str, policy_path, name: str,
                 if path.stat().st_size:
                     sink.write("\n")
 
-                def record(row):
+                def record(row, done=done, sink=sink):
                     done[(row["alpha_deg"], row["beta_deg"])] = row
                     sink.write(json.dumps(row) + "\n")
                     sink.flush()

@@ -52,7 +52,8 @@ def main():
     t, q = np.asarray(times), np.asarray(qp_times)
     print(f"{len(tilts)} tilts, {periods} MPC periods; recovered: LQR {recovered['lqr']}, "
           f"MPC {recovered['mpc']}")
-    print(f"solve time per period (ms): median {np.median(t):.2f}, 95th {np.percentile(t, 95):.2f}, "
+    print(f"solve time per period (ms): median {np.median(t):.2f}, "
+          f"95th {np.percentile(t, 95):.2f}, "
           f"99th {np.percentile(t, 99):.2f}, max {t.max():.2f}")
     if q.size:
         print(f"  periods with a limit active ({q.size}, {q.size / periods:.0%}): median "

@@ -63,8 +63,9 @@ def test_randomized_env_picks_its_robot_with_the_episode_seed():
     ("domain_randomization.variants=-1", "domain_randomization.variants"),
 ])
 def test_bad_ranges_exit_2_with_one_line(tmp_path, setting, says):
+    config = Path(__file__).parents[1] / "training/configs/paper_dr.yaml"
     proc = subprocess.run([sys.executable, "-m", "ballbot_drake", "train", "--config",
-                           str(Path(__file__).parents[1] / "training/configs/paper_dr.yaml"), "--steps", "10", "--out",
+                           str(config), "--steps", "10", "--out",
                            str(tmp_path / "run"), "--set", setting],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2

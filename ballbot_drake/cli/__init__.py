@@ -13,7 +13,8 @@
 
 One module a command group: ``simulate.py``, ``design.py``, ``diagrams.py``,
 ``train.py`` (train, evaluate), ``maps.py`` (recovery-map, compare),
-``bound.py``, ``robustness.py`` and ``demo.py``, each with its ``add_*_parser(subparsers)`` (which sets
+``bound.py``, ``robustness.py`` and ``demo.py``, each with its
+``add_*_parser(subparsers)`` (which sets
 ``func``) and its ``run_*(args) -> exit code``; what they share (the
 one-line parser and errors, --config, the grid and backend options) is in
 ``common.py``.  They import ``common`` and the library, never each other;
@@ -27,8 +28,8 @@ import argparse
 import sys
 
 from .. import __version__
-from .common import EXIT_USAGE, OneLineParser, user_errors
 from .bound import add_bound_parser
+from .common import EXIT_USAGE, OneLineParser, user_errors
 from .demo import add_demo_parser
 from .design import add_design_parser
 from .diagrams import add_diagrams_parser

@@ -94,7 +94,8 @@ def run_simulate(args) -> int:
             m = result.mpc_solves
             print(f"mpc: {m['solves']} QPs ({m['unconstrained']} with no limit active), "
                   f"median {m['median_ms']:.2f} ms, 95th percentile {m['p95_ms']:.2f} ms, "
-                  f"max {m['max_ms']:.2f} ms; {m['failures']} horizon QPs infeasible (limits met at the first step only)")
+                  f"max {m['max_ms']:.2f} ms; {m['failures']} horizon QPs infeasible (limits "
+                  "met at the first step only)")
         if args.out is not None:
             print(f"wrote {args.out}/recovery.png, result.json"
                   + ("" if html is None else ", replay.html"))

@@ -38,7 +38,13 @@ are empty at the measured wheel speeds), it gives the LQR's u = -K x.
 import time
 
 import numpy as np
-from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, ScsSolver, SolverOptions
+from pydrake.solvers import (
+    ClarabelSolver,
+    MathematicalProgram,
+    OsqpSolver,
+    ScsSolver,
+    SolverOptions,
+)
 from pydrake.systems.framework import LeafSystem
 from scipy.linalg import expm, solve_discrete_are
 
@@ -153,7 +159,8 @@ class MpcProblem:
         self.cost0 = prog0.AddQuadraticCost(self.H, np.zeros(nu), self.u0, is_convex=True)
         self.constraint0 = prog0.AddLinearConstraint(G[:6], self.lb[:6], self.ub[:6], self.u0)
         if mpc.solver not in SOLVERS:
-            raise ValueError(f"unknown MPC solver {mpc.solver!r}: choose one of {', '.join(SOLVERS)}")
+            raise ValueError(f"unknown MPC solver {mpc.solver!r}: choose one of "
+                             f"{', '.join(SOLVERS)}")
         self.solver = SOLVERS[mpc.solver]()
         if not self.solver.available():
             raise ValueError(f"the MPC solver {mpc.solver!r} is not available in this Drake")

@@ -7,7 +7,8 @@ The residual (the policy's, or the RL action in training) is multiplied by
 beta = |tilt vector| = the inclination, beta' = |tilt rate vector|, sampled
 with it (T = ``controller.residual_gate_rate_s``, 0 by default: the gate
 then reads the tilt alone).  With T > 0 the residual also acts in full while
-the robot swings fast through upright, and still vanishes at rest.  Beyond beta_g (``controller.residual_gate_deg``) the
+the robot swings fast through upright, and still vanishes at rest.  Beyond
+beta_g (``controller.residual_gate_deg``) the
 residual acts in full; below it, it fades quadratically and is zero upright.
 So the closed loop's linearisation at rest is the LQR's alone, whatever the
 policy outputs there: the compound controller comes to rest as the LQR
