@@ -193,6 +193,7 @@ class BoundResult:
     time: np.ndarray | None = None  # knot times
     state: np.ndarray | None = None  # 4 x knots
     torque: np.ndarray | None = None  # knots
+    yaw_torque: np.ndarray | None = None  # knots: the torque about the body's axis used
 
 
 def lqr_guess(config: Config, p, x0: np.ndarray, duration: float, dt: float = 0.002):
@@ -243,6 +244,7 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
     prog.AddLinearConstraint(xf[0] + xf[1] >= -final)
     prog.AddBoundingBoxConstraint(0.0, 0.0, xf[2:4])
     p = loads.p
+    yaws = []
     for k in range(settings.knots):
         # The accelerations at each knot are decision variables tied to the
         # dynamics (M(q) q'' = f(x, tau)), so that every load row is a short
@@ -252,6 +254,7 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
         for row in dynamics_residual(p, x, tau, qdd):
             prog.AddConstraint(row / p.gamma1, 0.0, 0.0)
         yaw = prog.NewContinuousVariables(1, f"yaw{k}")[0]
+        yaws.append(yaw)
         prog.AddBoundingBoxConstraint(-YAW_TORQUE_MAX, YAW_TORQUE_MAX, yaw)
         for row in loads.rows(x, tau, qdd, yaw):
             prog.AddConstraint(row, 0.0, np.inf)
@@ -284,6 +287,7 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
         out.time = np.asarray(times)
         out.state = np.asarray(dircol.GetStateSamples(result))
         out.torque = np.asarray(dircol.GetInputSamples(result))[0]
+        out.yaw_torque = np.asarray(result.GetSolution(yaws))
     return out
 
 
