@@ -80,7 +80,6 @@ class MpcProblem:
     def __init__(self, config: Config):
         mpc = config.mpc
         design = design_lqr(config)
-        self.config = config
         self.K = design.K.ravel()
         self.N = N = mpc.horizon_steps
         dt = mpc.step_s
@@ -143,6 +142,14 @@ class MpcProblem:
                 self.Gx[r0:r0 + 3] = band_w * W @ Phi[8 * (j - 1):8 * j]
                 self.Gx[r0 + 3:r0 + 6] = -k * W @ Phi[8 * (j - 1):8 * j]
         self.G = G
+        # Bounds: -lim - offset <= G U <= lim - offset, offset linear in the
+        # state and the measured wheel speeds (``_update``).
+        self._lim = np.tile(np.r_[np.full(3, self.stall), np.full(3, self.limit)], N)
+        rows = np.r_[band_w * np.eye(3), -k * np.eye(3)]  # 6 x 3, one knot
+        self._E_meas = np.zeros((6 * N, 3))
+        self._E_meas[:6] = rows
+        self._E_yaw = np.tile(rows, (N, 1))
+        self._E_yaw[:6] = 0.0
         # The unconstrained optimum U = M x0: where it satisfies every limit
         # it is the QP's solution (a convex QP), and no solver is called.
         self.M = -np.linalg.solve(self.H, self.F)
@@ -200,20 +207,12 @@ class MpcProblem:
                 "failures": int(self.failures)}
 
     def _update(self, x0: np.ndarray, w_meas: np.ndarray) -> None:
-        N = self.N
-        # The yaw part of the wheel speeds (not predicted) is held.
+        # Knot 0 reads the measured wheel speeds; later knots the predicted
+        # ones (in Gx) plus the yaw part, not predicted but held.
         w_yaw = w_meas - self.W @ x0
-        offset = self.Gx @ x0
-        band_yaw = self.band_w * w_yaw
-        cur_yaw = -self.k * w_yaw
-        offset[0:3] = self.band_w * w_meas
-        offset[3:6] = -self.k * w_meas
-        for j in range(1, N):
-            offset[6 * j:6 * j + 3] += band_yaw
-            offset[6 * j + 3:6 * j + 6] += cur_yaw
-        lim = np.tile(np.r_[np.full(3, self.stall), np.full(3, self.limit)], N)
-        self.lb[:] = -lim - offset
-        self.ub[:] = lim - offset
+        offset = self.Gx @ x0 + self._E_meas @ w_meas + self._E_yaw @ w_yaw
+        self.lb[:] = -self._lim - offset
+        self.ub[:] = self._lim - offset
         self.constraint.evaluator().set_bounds(self.lb, self.ub)
         self._linear = self.F @ x0
         self.cost.evaluator().UpdateCoefficients(self.H, self._linear)

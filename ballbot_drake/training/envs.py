@@ -91,8 +91,8 @@ def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]
             raise TrainingError("domain_randomization does not run with train.async_env")
         from ballbot_drake.training.randomized_env import RandomizedEnv
 
-        make_env(config.env_id, config.env_config).close()  # the id and config check out
         env = RandomizedEnv(config.domain_randomization, config.env_config or None)
+        check_spaces(env, config.env_id)
     else:
         env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu,
                        allocator=t.env_allocator)
