@@ -309,18 +309,7 @@ def _run_processes(config, spec, todo, workers, record, progress, ray_address, t
 def _run_ray(config, spec, todo, workers, record, progress, ray_address, total, already):
     import ray  # run_map has checked that it imports
 
-    started_here = not ray.is_initialized()
-    if started_here:
-        try:
-            if ray_address:
-                ray.init(address=ray_address, log_to_driver=False,
-                         runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
-            else:
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        except Exception as err:  # ConnectionError, RuntimeError, ValueError ...
-            first = (str(err).strip().splitlines() or [type(err).__name__])[0]
-            target = f"the Ray cluster at {ray_address}" if ray_address else "a local Ray"
-            raise SweepError(f"cannot start or reach {target}: {first[:200]}") from None
+    started_here = start_ray(workers, ray_address)
     bar = _progress_bar(total, already, f"{spec.controller} map (ray)") if progress else None
     try:
         actor_class = ray.remote(num_cpus=1)(_RayWorker)
@@ -349,6 +338,30 @@ def _run_ray(config, spec, todo, workers, record, progress, ray_address, total, 
             bar.close()
         if started_here:
             ray.shutdown()
+
+
+def start_ray(workers: int, ray_address: str | None) -> bool:
+    """Connects to the Ray cluster at ``ray_address`` or starts a local Ray with
+    ``workers`` CPUs, unless Ray is running in this process already; returns
+    whether it started it here (then the caller shuts it down).  SweepError
+    with one line if it cannot."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    if ray_address and ray_address != "auto":
+        _check_reachable(ray_address)
+    try:
+        if ray_address:
+            ray.init(address=ray_address, log_to_driver=False,
+                     runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    except Exception as err:  # ConnectionError, RuntimeError, ValueError ...
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        target = f"the Ray cluster at {ray_address}" if ray_address else "a local Ray"
+        raise SweepError(f"cannot start or reach {target}: {first[:200]}") from None
+    return True
 
 
 def _check_reachable(address: str, timeout: float = 5.0) -> None:

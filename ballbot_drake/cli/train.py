@@ -69,6 +69,15 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override any config field, e.g. --set ddpg.learning_starts=100 "
                         "(repeatable; VALUE is YAML)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="train on N environment workers sharing one replay buffer "
+                        "(train.env_workers; sets train.async_env false); see docs/training.md")
+    p.add_argument("--backend", choices=("process", "ray"),
+                   help="where the --workers run: child processes here (default) or Ray actors "
+                        "(train.backend)")
+    p.add_argument("--ray-address", metavar="ADDR",
+                   help="with --backend ray: the cluster, host:port, ray://host:port or auto "
+                        "(default: a local Ray) (train.ray_address)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_train)
     return p
@@ -107,9 +116,13 @@ def _overrides(args) -> dict:
     for flag, name in (("env", "env_id"), ("steps", "train.total_steps"),
                        ("seed", "train.seed"), ("eval_every", "train.eval_every"),
                        ("eval_episodes", "train.eval_episodes"),
-                       ("checkpoint_every", "train.checkpoint_every")):
-        if getattr(args, flag) is not None:
+                       ("checkpoint_every", "train.checkpoint_every"),
+                       ("workers", "train.env_workers"), ("backend", "train.backend"),
+                       ("ray_address", "train.ray_address")):
+        if getattr(args, flag, None) is not None:
             overrides[name] = getattr(args, flag)
+    if getattr(args, "workers", None) is not None:  # the workers step asynchronously already
+        overrides["train.async_env"] = False
     return overrides
 
 

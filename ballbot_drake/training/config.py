@@ -91,6 +91,9 @@ class DDPGConfig:
     explicit_backward: bool = False
 
 
+WORKER_BACKENDS = ("process", "ray")
+
+
 @dataclass
 class TrainConfig:
     """One training run: budget, evaluation, checkpoints, seed."""
@@ -117,6 +120,15 @@ class TrainConfig:
     # faster with either, with the same results).  One not installed gives a
     # warning and the system's.
     env_allocator: str = "system"
+    # Train on this many environment workers (training/workers.py), each
+    # acting itself, collected in rounds into the one replay buffer; 0: the
+    # loop's own env (async_env then says where it runs).  With pin_cpus the
+    # worker processes keep to the allowed CPUs in turn.
+    env_workers: int = 0
+    # Where the workers run: "process" (child processes on this machine) or
+    # "ray" (Ray actors: a local Ray, or the cluster at ray_address).
+    backend: str = "process"
+    ray_address: str = ""  # with backend ray: host:port, ray://host:port or auto
 
 
 @dataclass
@@ -325,7 +337,19 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
         _require(value >= 0, f"train.{name}", f"must be non-negative, got {value}")
     _require(t.env_allocator in ALLOCATORS, "train.env_allocator",
              f"must be one of {tuple(ALLOCATORS)}, got {t.env_allocator!r}")
-    _require(t.env_allocator == "system" or t.async_env, "train.env_allocator",
+    _require(t.env_allocator == "system" or t.async_env or t.env_workers > 0,
+             "train.env_allocator",
              f"({t.env_allocator!r}) is for the env's own process: it needs "
-             "train.async_env: true (or set train.env_allocator: system)")
+             "train.async_env: true or train.env_workers (or set train.env_allocator: system)")
+    _require(isinstance(t.env_workers, int) and 0 <= t.env_workers <= 256, "train.env_workers",
+             f"must lie in [0, 256], got {t.env_workers!r}")
+    _require(t.backend in WORKER_BACKENDS, "train.backend",
+             f"must be one of {WORKER_BACKENDS}, got {t.backend!r}")
+    _require(t.backend == "process" or t.env_workers > 0, "train.backend",
+             f"({t.backend!r}) is for the env workers: it needs train.env_workers >= 1")
+    _require(not t.ray_address or t.backend == "ray", "train.ray_address",
+             "needs train.backend: ray")
+    _require(not (t.async_env and t.env_workers > 0), "train.async_env",
+             "and train.env_workers exclude each other (the workers step asynchronously "
+             "already): set one")
     return config

@@ -76,22 +76,34 @@ def env_attr(env: gym.Env, name: str):
 
 def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]:
     """The environment to train in (in its own process with ``train.async_env``),
-    a separate one to evaluate in, and the CPU for the loop itself.
+    a separate one to evaluate in, and the CPU for the loop itself; with
+    ``train.env_workers`` N >= 1, an ``EnvPool`` of N (training/workers.py).
 
     ``train.pin_cpus`` (with async_env, two or more CPUs allowed): the env's
     process on the last allowed CPU, the loop on the first (None: not pinned).
     """
     t = config.train
+    if t.env_workers > 0:  # N workers, each in its process or Ray actor
+        from ballbot_drake.training.workers import EnvPool
+
+        try:
+            pool = EnvPool(config)
+        except RuntimeError as err:  # a worker could not build its env
+            raise TrainingError(f"env workers: {short_error(err)}") from None
+        check_spaces(pool, config.env_id)
+        return pool, make_env(config.env_id, config.env_config), pool.loop_cpu
     cpus = sorted(allowed_cpus()) if t.async_env and t.pin_cpus else []
     env_cpu, loop_cpu = (cpus[-1], cpus[0]) if len(cpus) >= 2 else (None, None)
     if config.domain_randomization.variants > 0:
         # Training on randomised robots (training/randomized_env.py); the
         # evaluation stays on the nominal one.
-        if t.async_env:
-            raise TrainingError("domain_randomization does not run with train.async_env")
-        from ballbot_drake.training.randomized_env import RandomizedEnv
+        from ballbot_drake.training.workers import env_factory
 
-        env = RandomizedEnv(config.domain_randomization, config.env_config or None)
+        factory, kwargs = env_factory(config)
+        if t.async_env:
+            env = SubprocessEnv(factory, cpu=env_cpu, allocator=t.env_allocator, **kwargs)
+        else:
+            env = factory(**kwargs)
         check_spaces(env, config.env_id)
     else:
         env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu,

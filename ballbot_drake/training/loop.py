@@ -143,7 +143,7 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     env, eval_env, loop_cpu = training_envs(config)
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     eval_set = eval_episodes(eval_env, t.eval_episodes, t.eval_seed)
-    augment = symmetry_augmentation(config, env)
+    augment = symmetry_augmentation(config, eval_env)  # (in this process, same layout)
 
     # 2. Seeds: one seed drives every generator.
     if t.torch_threads > 0:
@@ -188,8 +188,15 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
         if state.step == 0:  # the untrained actor: for a residual env, the base controller
             result = _evaluate(agent, eval_env, eval_set, stop, state, rate, logs, policies, bar)
 
-        # 4. The loop over environment steps.
-        while state.step < t.total_steps:
+        # 4. The loop over environment steps (in rounds over the workers with
+        # train.env_workers, training/workers.py).
+        if t.env_workers > 0:
+            result = _train_rounds(config, env, agent, buffer, state, augment, stop, rate, bar,
+                                   lambda: _evaluate(agent, eval_env, eval_set, stop, state,
+                                                     rate, logs, policies, bar),
+                                   logs, lambda: save_checkpoint(ckpt_path, config, agent, buffer,
+                                                                 env, state, logs.rows)) or result
+        while t.env_workers == 0 and state.step < t.total_steps:
             stop.check()
             tick = time.perf_counter()
             if need_reset:  # Algorithm 1: a new episode, a new noise process
@@ -342,6 +349,101 @@ def _evaluate(agent: DDPG, eval_env, eval_set, stop, state: RunState, rate: Step
         postfix["recovered"] = f"{result.recovered_fraction:.0%}"
     bar.set_postfix(postfix, refresh=False)
     rate.restart(state.step)
+    return result
+
+
+# With env workers: the steps each worker has queued beyond the one it takes,
+# slack so that a worker held up for a moment (a contact-heavy step, the
+# learner on its CPU) does not hold up the round.  Two workers here, steps/s:
+# 1 -> 2 gave 10-30 % more, 2 -> 8 another 5-10 %.  A queued step's action
+# comes from the actor of the round it was sent in, at most 9 rounds old.
+SEND_AHEAD = 8
+
+
+def _train_rounds(config: TrainingConfig, pool, agent: DDPG, buffer: ReplayBuffer,
+                  state: RunState, augment, stop, rate: StepRate, bar, evaluate_now, logs,
+                  checkpoint) -> EvalResult | None:
+    """Step 4 on ``pool``'s workers (training/workers.py): in each round every
+    worker has a step in flight and SEND_AHEAD more queued; the updates for
+    the round's steps run meanwhile; then one transition from each worker
+    goes into the buffer, in worker order.  Evaluations and checkpoints come
+    between rounds.  Returns the last evaluation (None if there was none)."""
+    from ballbot_drake.training.workers import Lane
+
+    t = config.train
+    lanes = [Lane(worker) for worker in pool.workers]
+    turns = pool.loop_turns  # the CPUs the loop takes in turn (empty: not pinned)
+    affinity = os.sched_getaffinity(0) if turns else None
+    try:
+        return _rounds(t, lanes, agent, buffer, state, augment, stop, rate, bar, evaluate_now,
+                       logs, checkpoint, turns)
+    finally:
+        if affinity is not None:
+            os.sched_setaffinity(0, affinity)
+
+
+def _rounds(t, lanes, agent, buffer, state, augment, stop, rate, bar, evaluate_now, logs,
+            checkpoint, turns) -> EvalResult | None:
+    """The rounds of ``_train_rounds``, with the loop on CPU ``turns[r % len]`` in round r."""
+    result = None
+    next_checkpoint = (state.step // t.checkpoint_every + 1) * t.checkpoint_every
+    cache = {}  # the NumPy actor of the current weights, built once a round
+
+    def send(lane, outstanding: int) -> None:
+        unit, noise = lane.plan(agent, state.step + outstanding)
+        actor = None
+        if unit is None and lane.version != agent.actor_version:
+            if cache.get("version") != agent.actor_version:
+                cache.update(version=agent.actor_version, actor=numpy_actor(agent.actor))
+            actor, lane.version = cache["actor"], agent.actor_version
+        lane.worker.act_async(actor, unit, noise)
+        lane.in_flight += 1
+
+    rounds = 0
+    while state.step < t.total_steps:
+        stop.check()
+        tick = time.perf_counter()
+        if turns:
+            os.sched_setaffinity(0, {turns[rounds % len(turns)]})
+        rounds += 1
+        outstanding = sum(lane.in_flight for lane in lanes)
+        for lane in lanes:  # a new episode where one ended; a step for every idle worker
+            if lane.in_flight == 0 and state.step + outstanding < t.total_steps:
+                if lane.need_reset:
+                    lane.start(t.seed, state.episodes_started, agent)
+                    state.episodes_started += 1
+                send(lane, outstanding)
+                outstanding += 1
+        busy = [lane for lane in lanes if lane.in_flight > 0]
+        for k in range(len(busy)):  # the round's updates, while the workers simulate
+            _learn(agent, buffer, state, augment, state.step + k + 1)
+        for lane in busy:  # the next steps sent ahead, so each worker goes straight on
+            while lane.in_flight <= SEND_AHEAD and state.step + outstanding < t.total_steps:
+                send(lane, outstanding)
+                outstanding += 1
+        evaluated_before = state.step // t.eval_every
+        for lane in busy:  # the transitions, in worker order
+            unit, next_obs, reward, terminated, truncated, info = lane.worker.act_wait()
+            lane.in_flight -= 1
+            state.step += 1
+            buffer.add(lane.obs, unit, float(reward), next_obs, terminated)
+            lane.obs = next_obs
+            lane.ep_return += float(reward)
+            lane.ep_length += 1
+            if terminated or truncated:  # an act sent ahead of this end is dropped
+                outstanding -= lane.in_flight
+                lane.in_flight, lane.need_reset = 0, True
+                state.episodes_done += 1
+                logs.episode({"step": state.step, "episode": state.episodes_done,
+                              "return": lane.ep_return, "length": lane.ep_length,
+                              **scalar_info(info)})
+        rate.add(tick)
+        bar.update(len(busy))
+        if state.step // t.eval_every > evaluated_before:
+            result = evaluate_now()
+        if state.step >= next_checkpoint:  # between rounds: the workers mid-episode
+            checkpoint()
+            next_checkpoint = (state.step // t.checkpoint_every + 1) * t.checkpoint_every
     return result
 
 

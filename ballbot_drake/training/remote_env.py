@@ -50,79 +50,119 @@ from ballbot_drake.training.numpy_actor import scale_action
 SPIN_S = 0.02
 
 
-def _wait(conn) -> None:
-    deadline = time.perf_counter() + SPIN_S
+def _wait(conn, spin_s: float = SPIN_S) -> None:
+    deadline = time.perf_counter() + spin_s
     while not conn.poll(0.0):
         if time.perf_counter() > deadline:
             conn.poll(None)
             return
 
 
-def _worker(conn, env_id: str, kwargs: dict, cpu: int | None = None) -> None:
+class HostError(Exception):
+    """A request the env's host cannot serve (answered as an error)."""
+
+
+def build_env(env_id, kwargs: dict):
+    """``gym.make(env_id, **kwargs)``, or ``env_id(**kwargs)`` for a callable
+    (a picklable factory, e.g. ``RandomizedEnv``, which has no gym id)."""
+    if callable(env_id):
+        return env_id(**kwargs)
+    if env_id.startswith("Ballbot"):
+        import ballbot_drake.gym_env  # noqa: F401  (registers the Ballbot envs)
+    return gym.make(env_id, **kwargs)
+
+
+class EnvHost:
+    """An env and what acting in it needs, on the env's side: what the child
+    process of ``SubprocessEnv`` runs, and the Ray actor of ``workers.RayEnv``.
+
+    ``act`` returns None for an act sent ahead of its episode's end (dropped,
+    see the module's docstring); misuse raises HostError."""
+
+    def __init__(self, env_id, kwargs: dict):
+        self.env = build_env(env_id, kwargs)
+        self.actor = None  # a NumpyActor, sent with act
+        # as DDPG scales actions
+        self.low = np.asarray(self.env.action_space.low, dtype=np.float64)
+        self.high = np.asarray(self.env.action_space.high, dtype=np.float64)
+        self.obs, self.done = None, True  # the latest observation; whether its episode ended
+
+    def spaces(self):
+        return self.env.observation_space, self.env.action_space, self.env.spec, loaded()
+
+    def act(self, new_actor, unit, noise):
+        if new_actor is not None:  # kept even when the act is dropped
+            self.actor = new_actor
+        if self.obs is None:
+            raise HostError("act before the first reset")
+        if self.done:  # sent ahead for a step that will not come: the episode ended
+            return None
+        if unit is None and self.actor is None:
+            raise HostError("act without an action needs an actor first")
+        if unit is None:
+            unit = self.actor.act_unit(self.obs, noise)
+        result = self.step(scale_action(unit, self.low, self.high))
+        return (unit, *result)
+
+    def step(self, action):
+        result = self.env.step(action)
+        self.obs, self.done = result[0], bool(result[2] or result[3])
+        return result
+
+    def reset(self, seed, options):
+        result = self.env.reset(seed=seed, options=options)
+        self.obs, self.done = result[0], False
+        return result
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def _worker(conn, env_id, kwargs: dict, cpu: int | None = None,
+            spin_s: float = SPIN_S) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     try:
         if cpu is not None:
             os.sched_setaffinity(0, {cpu})
-        if env_id.startswith("Ballbot"):
-            import ballbot_drake.gym_env  # noqa: F401  (registers the Ballbot envs)
-        env = gym.make(env_id, **kwargs)
+        host = EnvHost(env_id, kwargs)
     except BaseException as err:  # report it to the parent, which raises
         conn.send(("error", f"{type(err).__name__}: {err}"))
         conn.close()
         return
-    conn.send(("ok", (env.observation_space, env.action_space, env.spec, loaded())))
-    actor = None  # a NumpyActor, sent with act
-    low = np.asarray(env.action_space.low, dtype=np.float64)  # as DDPG scales actions
-    high = np.asarray(env.action_space.high, dtype=np.float64)
-    obs, done = None, True  # the latest observation; whether its episode has ended
+    conn.send(("ok", host.spaces()))
     try:
         while True:
-            _wait(conn)
+            _wait(conn, spin_s)
             command, payload = conn.recv()
-            if command == "act":
-                new_actor, unit, noise = payload
-                if new_actor is not None:  # kept even when the act is dropped
-                    actor = new_actor
-                if obs is None:
-                    conn.send(("error", "act before the first reset"))
-                    continue
-                if done:  # sent ahead for a step that will not come: the episode ended
-                    continue
-                if unit is None and actor is None:
-                    conn.send(("error", "act without an action needs an actor first"))
-                    continue
-                if unit is None:
-                    unit = actor.act_unit(obs, noise)
-                result = env.step(scale_action(unit, low, high))
-                obs, done = result[0], bool(result[2] or result[3])
-                conn.send(("ok", (unit, *result)))
-            elif command == "step":
-                result = env.step(payload)
-                obs, done = result[0], bool(result[2] or result[3])
-                conn.send(("ok", result))
-            elif command == "reset":
-                seed, options = payload
-                result = env.reset(seed=seed, options=options)
-                obs, done = result[0], False
-                conn.send(("ok", result))
-            elif command == "get_attr":
-                try:
-                    value = env.get_wrapper_attr(payload)
-                except AttributeError:
-                    conn.send(("missing", payload))
-                    continue
-                try:
-                    conn.send(("ok", value))
-                except (pickle.PicklingError, TypeError, AttributeError) as err:
-                    conn.send(("error", f"attribute {payload!r} cannot be sent: {err}"))
-            elif command == "close":
-                env.close()
-                conn.send(("ok", None))
-                return
-            else:
-                conn.send(("error", f"unknown command {command!r}"))
+            try:
+                if command == "act":
+                    result = host.act(*payload)
+                    if result is not None:  # a dropped act has no reply
+                        conn.send(("ok", result))
+                elif command == "step":
+                    conn.send(("ok", host.step(payload)))
+                elif command == "reset":
+                    conn.send(("ok", host.reset(*payload)))
+                elif command == "get_attr":
+                    try:
+                        value = host.env.get_wrapper_attr(payload)
+                    except AttributeError:
+                        conn.send(("missing", payload))
+                        continue
+                    try:
+                        conn.send(("ok", value))
+                    except (pickle.PicklingError, TypeError, AttributeError) as err:
+                        conn.send(("error", f"attribute {payload!r} cannot be sent: {err}"))
+                elif command == "close":
+                    host.close()
+                    conn.send(("ok", None))
+                    return
+                else:
+                    conn.send(("error", f"unknown command {command!r}"))
+            except HostError as err:
+                conn.send(("error", str(err)))
     except (EOFError, KeyboardInterrupt):  # the parent went away, or Ctrl-C
         return
     except BaseException:
@@ -132,18 +172,24 @@ def _worker(conn, env_id: str, kwargs: dict, cpu: int | None = None) -> None:
 class SubprocessEnv:
     """The subset of gym.Env the training loop uses, in a child process."""
 
-    def __init__(self, env_id: str, cpu: int | None = None, allocator: str = "system",
-                 **kwargs):
-        """``cpu``: keep the child on this CPU (one of ``os.sched_getaffinity(0)``).
+    def __init__(self, env_id, cpu: int | None = None, allocator: str = "system",
+                 spin_s: float = SPIN_S, **kwargs):
+        """``env_id``: a gymnasium id, or a picklable callable that builds the
+        env from ``kwargs`` (``build_env``).  ``cpu``: keep the child on this
+        CPU (one of ``os.sched_getaffinity(0)``).
         ``allocator``: the child's malloc (``ballbot_drake.allocator``; one not
         installed gives a RuntimeWarning and the system's); ``self.allocator``
-        is the one it runs with."""
+        is the one it runs with.  ``spin_s``: how long this side polls for a
+        reply before it blocks (0 where the CPUs are all busy with envs, whose
+        time a poll would take)."""
         if cpu is not None and cpu not in allowed_cpus():
             raise ValueError(f"CPU {cpu} is not among this process's {sorted(allowed_cpus())}")
         check_name(allocator)
+        self._spin_s = float(spin_s)
         context = mp.get_context("spawn")  # Drake and torch dislike fork()
         self._conn, child = context.Pipe()
-        self._process = context.Process(target=_worker, args=(child, env_id, kwargs, cpu),
+        self._process = context.Process(target=_worker, args=(child, env_id, kwargs, cpu,
+                                                                      self._spin_s),
                                         daemon=True)
         with preloaded(allocator):
             self._process.start()
@@ -158,7 +204,7 @@ class SubprocessEnv:
 
     def _receive(self):
         try:
-            _wait(self._conn)
+            _wait(self._conn, self._spin_s)
             status, payload = self._conn.recv()
         except (EOFError, OSError):  # the child's end of the pipe closed
             self._died()
