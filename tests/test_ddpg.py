@@ -264,8 +264,12 @@ def test_agent_state_dict_restores_everything():
 def test_explicit_backward_gives_autograds_updates(layer_norm, action_layer, critic_l2,
                                                    obs_clip, fused, hidden):
     """ddpg.explicit_backward: the same parameters, optimiser states and losses as
-    autograd, through the critic burn-in and after a checkpoint round trip.  Bit
-    for bit: both run the same kernels on the same numbers in the same order."""
+    autograd, through the critic burn-in and after a checkpoint round trip.  Both
+    run the same kernels on the same numbers in the same order, which is bit for
+    bit on the Intel machine it was written on; on an AMD EPYC the BLAS takes
+    another path for one of the weight gradients (the first critic layer's),
+    1 ulp apart (relative 1e-7).  So: equal to float32 rounding, 5e-7 of each
+    tensor's own scale (4 ulps; leaving out the critic's L2 term, 1e-5, is 4.8e-5 off)."""
     options = dict(layer_norm=layer_norm, critic_action_layer=action_layer,
                    critic_l2=critic_l2, obs_clip=obs_clip, fused_adam=fused,
                    critic_burn_in_steps=2, hidden_sizes=hidden)
@@ -274,18 +278,20 @@ def test_explicit_backward_gives_autograds_updates(layer_norm, action_layer, cri
     buffer = ReplayBuffer(64, 3, 2, np.random.default_rng(0))
     fill(buffer, 40)
 
+    def close(x, y, what):
+        scale = float(y.abs().max()) if y.numel() else 0.0
+        torch.testing.assert_close(x, y, rtol=0, atol=5e-7 * scale, msg=what)
+
     def same(a, b):
         for net in ("actor", "critic", "actor_target", "critic_target"):
             sa, sb = getattr(a, net).state_dict(), getattr(b, net).state_dict()
             for key in sa:
-                torch.testing.assert_close(sb[key], sa[key], rtol=0, atol=0,
-                                           msg=f"{net}.{key}")
+                close(sb[key], sa[key], f"{net}.{key}")
         for opt in ("actor_optimizer", "critic_optimizer"):
             sa, sb = getattr(a, opt).state_dict(), getattr(b, opt).state_dict()
             for i, state in sa["state"].items():
                 for key, value in state.items():
-                    torch.testing.assert_close(sb["state"][i][key], value, rtol=0,
-                                               atol=0, msg=f"{opt} {i} {key}")
+                    close(sb["state"][i][key], value, f"{opt} {i} {key}")
 
     def update_both(a, b, n):
         for _ in range(n):
@@ -293,7 +299,8 @@ def test_explicit_backward_gives_autograds_updates(layer_norm, action_layer, cri
             la, lb = a.update(batch), b.update(batch)
             assert la.keys() == lb.keys()
             for key in la:
-                assert la[key] == lb[key] or (math.isnan(la[key]) and math.isnan(lb[key]))
+                assert la[key] == pytest.approx(lb[key], rel=1e-6, abs=1e-12) or (
+                    math.isnan(la[key]) and math.isnan(lb[key]))
 
     update_both(auto, explicit, 6)
     assert explicit.actor_version == auto.actor_version == 4
