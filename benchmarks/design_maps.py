@@ -2,6 +2,7 @@
 
     python benchmarks/design_maps.py [--out DIR] [--workers N]
         [--alpha-step 30 --beta-max 21 --beta-step 1.5]
+        [--controller compound [--policy P]] [--designs NAME ...]
 
 Maps the LQR (robot and model changed together: these are designs, not
 model errors) for a few changes of the default design, one at a time, and
@@ -9,7 +10,9 @@ prints for each the recovered area and the edges toward the wheels
 (alpha 90, 210, 330), away from them (30, 150, 270) and between: the paper's
 triangle is an edge toward the wheels below the edge away from them
 ("triangle" = mean away - mean toward, in degrees).  Draws every map in one
-figure, DIR/design_maps.png.
+figure, DIR/design_maps.png.  ``--controller compound`` maps the shipped
+policy instead (trained on the default design: on another one its residual
+is a policy applied off its training design, its LQR the design's own).
 """
 
 import argparse
@@ -53,6 +56,11 @@ def main():
     parser.add_argument("--alpha-step", type=float, default=30.0)
     parser.add_argument("--beta-max", type=float, default=21.0)
     parser.add_argument("--beta-step", type=float, default=1.5)
+    parser.add_argument("--controller", choices=("lqr", "compound"), default="lqr")
+    parser.add_argument("--policy", type=Path, default=None,
+                        help="with --controller compound (default: the shipped policy)")
+    parser.add_argument("--designs", nargs="+", choices=list(DESIGNS), default=list(DESIGNS),
+                        metavar="NAME", help=f"some of: {', '.join(DESIGNS)}")
     args = parser.parse_args()
 
     import matplotlib
@@ -67,9 +75,15 @@ def main():
     base = load_config()
     grid = Grid(args.alpha_step, args.beta_max, args.beta_step)
     results = {}
-    for name, changes in DESIGNS.items():
-        config = design_config(base, changes)
-        spec = make_spec(config, "lqr", grid, config.episode.duration)
+    policy = None
+    if args.controller == "compound":
+        from ballbot_drake.paths import DEFAULT_POLICY
+
+        policy = args.policy or DEFAULT_POLICY
+    label = {"lqr": "LQR", "compound": "compound"}[args.controller]
+    for name in args.designs:
+        config = design_config(base, DESIGNS[name])
+        spec = make_spec(config, args.controller, grid, config.episode.duration, policy)
         folder = args.out / name.replace(" ", "_").replace(".", "p")
         results[name] = run_map(config, spec, folder, workers=args.workers, progress=False)
         s = results[name].summary()
@@ -87,7 +101,7 @@ def main():
         ax = fig.add_subplot(int(np.ceil(n / cols)), cols, k + 1, projection="polar")
         _polar_axes(ax, beta_max)
         _scatter_map(ax, grid, result.recovered_grid(), beta_max, _marker_size(grid) * 0.6)
-        ax.set_title(f"LQR, {name}: {result.summary()['recovered_area_deg2']:.0f} deg$^2$",
+        ax.set_title(f"{label}, {name}: {result.summary()['recovered_area_deg2']:.0f} deg$^2$",
                      fontsize=9)
     fig.tight_layout()
     path = args.out / "design_maps.png"
