@@ -8,7 +8,7 @@ when the weights change (as ``train.async_env`` does for one env), so a
 worker goes from one step to the next without a round trip to the learner.
 
 The loop (``loop._train_rounds``) collects in rounds: every worker has one
-step in flight (and the next one sent ahead); the learner does the updates
+step in flight (and ``loop.SEND_AHEAD`` more queued); the learner does the updates
 for the round's steps meanwhile, then takes the workers' transitions in
 worker order into the one replay buffer.  Nothing depends on which worker
 answers first, so a run is reproducible from its seed for any N.
