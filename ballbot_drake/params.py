@@ -185,6 +185,14 @@ class ControllerParams:
     # [ours: the shipped policy learned one wedge, 90 of the validation
     # grid's 144 tilts against 63 in the robot's frame; docs/results.md]
     residual_wedge_deg: float | None = 120.0
+    # Within this angle of the wedge's edges (the mirror lines), the
+    # diagram's residual is blended with its mirror image, so that it is
+    # continuous across them (control/symmetry.py); 0: the network's action
+    # as it is, which jumps there.  Applied where the policy runs in the
+    # diagram (PolicySystem); the gym env, whose agent holds the actor, does
+    # not blend, so a policy learns without it.  [ours: the residual
+    # chattered across the line toward each wheel; docs/results.md]
+    residual_wedge_blend_deg: float = 5.0
     # Viscous damping of the planar model [assumption: small, identified
     # from the 3-D plant's rolling resistance; see tests].
     mu_theta: float = 0.05  # N m s/rad, ball-floor
@@ -470,6 +478,8 @@ def validate(config: Config) -> Config:
              f"must be one of {_MPC_SOLVERS}, got {mp.solver!r}")
     _require(0 < mp.limit_margin <= 1, "mpc.limit_margin",
              f"must lie in (0, 1], got {mp.limit_margin}")
+    _require(0 <= k.residual_wedge_blend_deg <= 30, "controller.residual_wedge_blend_deg",
+             f"must lie in [0, 30] degrees (half a wedge), got {k.residual_wedge_blend_deg}")
     _require(0 <= k.residual_gate_rate_s <= 10, "controller.residual_gate_rate_s",
              f"must lie in [0, 10] s, got {k.residual_gate_rate_s}")
     _require(c.time_step <= 0.02, "contact.time_step",

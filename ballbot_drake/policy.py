@@ -49,7 +49,8 @@ def canonical_frame(config: Config, centre_deg: float | None) -> CanonicalFrame 
     if centre_deg is None:
         return None
     try:
-        return CanonicalFrame(config.robot.wheel_azimuths_deg, centre_deg)
+        return CanonicalFrame(config.robot.wheel_azimuths_deg, centre_deg,
+                              config.controller.residual_wedge_blend_deg)
     except ValueError as err:
         raise PolicyFileError(f"the policy acts in a canonical wedge this robot does not "
                               f"have: {err}") from None
@@ -103,8 +104,7 @@ class PolicySystem(LeafSystem):
         if self._frame is None:
             action = self.action(observation)
         else:
-            G, moved = self._frame.observation(observation)
-            action = self._frame.action(G, self.action(moved))
+            action = self._frame.act(self.action, observation)
         held = state.get_mutable_discrete_state(self._held)
         if not np.all(np.isfinite(action)):
             self.failed = True

@@ -1,5 +1,6 @@
 """The gym adapter and the policy inside the diagram."""
 
+import copy
 import math
 
 import gymnasium as gym
@@ -126,7 +127,12 @@ def test_gym_and_diagram_rollouts_agree(env, tmp_path, random_policy, runner):
             break  # a fall stops the gym mid-step: compare whole steps only
         gym_tilt.append(info["tilt_deg"])
     assert len(gym_tilt) > 50
-    compound = EpisodeRunner(env.unwrapped.config, "compound", policy)
+    # The diagram blends the residual across the wedge's edges (toward a
+    # wheel, as here, from the start); the gym env, whose agent holds the
+    # actor, does not (control/symmetry.py).  Without the blend they agree.
+    config = copy.deepcopy(env.unwrapped.config)
+    config.controller.residual_wedge_blend_deg = 0.0
+    compound = EpisodeRunner(config, "compound", policy)
     result = compound.run(210.0, 6.0, 2.0, stop_on_fall=False)
     traj = result.trajectory
     # The diagram logs every 10 ms; the gym steps every 20 ms.

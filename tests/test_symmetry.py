@@ -38,19 +38,23 @@ def test_every_tilt_is_moved_into_the_wedge(centre):
         np.testing.assert_allclose(np.linalg.norm(moved[:2]), 0.1, rtol=1e-12)
 
 
-def test_the_canonical_policy_is_equivariant():
-    """f(s) = G(s)^T pi(G(s) s) commutes with the group for any pi: here a
-    fixed random nonlinear map that is far from equivariant itself."""
-    frame = CanonicalFrame(WHEELS, 120.0)
-    rng = np.random.default_rng(3)
+def random_actor(seed=3):
+    """A fixed random nonlinear map, far from equivariant."""
+    rng = np.random.default_rng(seed)
     W1, W2 = rng.normal(size=(16, 7)), rng.normal(size=(2, 16))
+    return lambda obs: np.tanh(W2 @ np.tanh(W1 @ obs))
 
-    def pi(obs):
-        return np.tanh(W2 @ np.tanh(W1 @ obs))
+
+@pytest.mark.parametrize("blend", [0.0, 10.0])
+def test_the_canonical_policy_is_equivariant(blend):
+    """f(s) = G(s)^T pi(G(s) s) (blended across the wedge's edges or not)
+    commutes with the group for any pi: here a random nonlinear map."""
+    frame = CanonicalFrame(WHEELS, 120.0, blend)
+    rng = np.random.default_rng(3)
+    pi = random_actor()
 
     def canonical(obs):
-        G, moved = frame.observation(obs)
-        return frame.action(G, pi(moved))
+        return frame.act(pi, obs)
 
     for _ in range(50):
         s = rng.normal(size=7) * 0.2
@@ -61,6 +65,75 @@ def test_the_canonical_policy_is_equivariant():
     s = rng.normal(size=7) * 0.2
     H = symmetry_matrices(WHEELS)[1]
     assert np.abs(pi(move_observation(s, H)) - H @ pi(s)).max() > 1e-2
+
+
+def tilted(alpha_deg, beta_deg=12.0, rest=(0.3, -0.2, 0.5, 0.1, 0.05)):
+    """An observation tilted beta toward alpha, with the given rates etc."""
+    a = math.radians(alpha_deg)
+    return np.concatenate([math.radians(beta_deg) * np.array([math.cos(a), math.sin(a)]), rest])
+
+
+@pytest.mark.parametrize("line", [90.0, 150.0, 210.0, 30.0])
+def test_the_blend_makes_the_residual_continuous_across_a_mirror_line(line):
+    """Without the blend the action jumps where the wedge changes; with it,
+    it is continuous there, and mirror-symmetric for a mirror-symmetric
+    observation on the line."""
+    pi = random_actor()
+    eps = 1e-7
+    jump = {blend: np.abs(CanonicalFrame(WHEELS, 120.0, blend).act(pi, tilted(line - eps))
+                          - CanonicalFrame(WHEELS, 120.0, blend).act(pi, tilted(line + eps))).max()
+            for blend in (0.0, 10.0)}
+    assert jump[0.0] > 1e-2
+    assert jump[10.0] < 1e-5
+    d = 2.0 * math.radians(line)
+    M = np.array([[math.cos(d), math.sin(d)], [math.sin(d), -math.cos(d)]])
+    u = np.array([math.cos(d / 2), math.sin(d / 2)])  # along the line
+    on_line = tilted(line, rest=(*(0.3 * u), 0.5, *(0.1 * u)))
+    np.testing.assert_allclose(move_observation(on_line, M), on_line, atol=1e-12)
+    action = CanonicalFrame(WHEELS, 120.0, 10.0).act(pi, on_line)
+    np.testing.assert_allclose(M @ action, action, atol=1e-12)
+    assert np.abs(M @ CanonicalFrame(WHEELS, 120.0, 0.0).act(pi, on_line) -
+                  CanonicalFrame(WHEELS, 120.0, 0.0).act(pi, on_line)).max() > 1e-2
+
+
+def test_the_blend_leaves_the_wedges_inside_alone():
+    pi = random_actor()
+    for alpha in (100.0 + 1e-9, 120.0, 140.0 - 1e-9, 20.0, 345.0):  # >= 10 deg from an edge
+        np.testing.assert_array_equal(CanonicalFrame(WHEELS, 120.0, 10.0).act(pi, tilted(alpha)),
+                                      CanonicalFrame(WHEELS, 120.0, 0.0).act(pi, tilted(alpha)))
+    inside = tilted(95.0)
+    assert np.abs(CanonicalFrame(WHEELS, 120.0, 10.0).act(pi, inside)
+                  - CanonicalFrame(WHEELS, 120.0, 0.0).act(pi, inside)).max() > 1e-3
+
+
+@pytest.mark.parametrize("blend", [-1.0, 31.0, float("nan")])
+def test_bad_blends_are_refused(blend):
+    config = load_config()
+    config.controller.residual_wedge_blend_deg = blend
+    with pytest.raises(ConfigError, match="residual_wedge_blend_deg"):
+        validate(config)
+    with pytest.raises(ValueError, match="blend"):
+        CanonicalFrame(WHEELS, 120.0, blend)
+
+
+def test_a_recovery_toward_a_wheel_stays_on_its_line():
+    """Toward a wheel the start is mirror-symmetric.  The shipped policy with
+    the blend keeps the tilt on the wheel's line; without it the residual
+    chattered across the line (docs/results.md)."""
+    from ballbot_drake.paths import DEFAULT_POLICY
+    from ballbot_drake.recovery import EpisodeRunner
+
+    off = {}
+    for blend in (0.0, 10.0):
+        config = load_config()
+        config.controller.residual_wedge_blend_deg = blend
+        traj = EpisodeRunner(config, "compound", str(DEFAULT_POLICY)).run(
+            90.0, 10.0, 0.6, stop_on_fall=False).trajectory
+        tilt = np.stack([traj.tilt_x, traj.tilt_y], axis=1)
+        big = np.linalg.norm(tilt, axis=1) > math.radians(3.0)
+        off[blend] = np.abs(tilt[big, 0]).max() / np.linalg.norm(tilt[big], axis=1).min()
+    assert off[10.0] < 1e-3, off
+    assert off[0.0] > 2e-2, off
 
 
 def test_a_zero_tilt_keeps_the_robots_frame():

@@ -14,7 +14,19 @@ observation is moved by the one element G that brings the tilt into the
 chosen wedge; the policy's action (a horizontal vector, the direction the
 residual rolls the ball) is moved back by G^T.  The residual then acts
 everywhere as it does in that wedge, and the compound controller has the
-robot's symmetry exactly.  At a mirror line the choice of G switches; the
+robot's symmetry exactly.
+
+At a mirror line the choice of G switches, and a trained network's action
+jumps there: on the line, its action and its mirror image are both
+"the" action.  Toward a wheel the recovery runs along such a line, and the
+residual chattered across it (each side's action pushed the tilt over to
+the other), an edge that moved with the plant step (docs/time_step.md).
+``blend_deg`` > 0 makes the residual continuous there: within that angle
+of the wedge's edge, the action is blended with the mirror image of the
+network's action for the mirrored observation, half and half on the line
+(where it is then mirror-symmetric, as the LQR's is), fading smoothly to
+the network's own action ``blend_deg`` inside.  The mirrored observation
+lies up to ``blend_deg`` outside the wedge the network learned.  The
 residual is held for a period (20 ms) and gated to zero near upright
 (``residual_gate``), where the tilt's direction means nothing.
 """
@@ -35,9 +47,7 @@ def symmetry_matrices(wheel_azimuths_deg) -> list[np.ndarray]:
     for k in range(3):
         a = 2 * math.pi * k / 3
         mats.append(np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]))
-    for az in wheel_azimuths_deg:
-        d = 2 * math.radians(az)
-        mats.append(np.array([[math.cos(d), math.sin(d)], [math.sin(d), -math.cos(d)]]))
+    mats.extend(_mirror(az) for az in wheel_azimuths_deg)
     return mats
 
 
@@ -75,13 +85,19 @@ class CanonicalFrame:
     be one of ``wedge_centres_deg``); identity when the tilt is zero.
     ``observation(obs)`` and ``action(G, a)`` move in and back."""
 
-    def __init__(self, wheel_azimuths_deg, centre_deg: float):
+    def __init__(self, wheel_azimuths_deg, centre_deg: float, blend_deg: float = 0.0):
         if not is_wedge_centre(wheel_azimuths_deg, centre_deg):
             centres = wedge_centres_deg(wheel_azimuths_deg)
             raise ValueError(f"the canonical wedge's centre must be one of "
                              f"{', '.join(f'{c:g}' for c in centres)} deg (halfway between "
                              f"the wheels' mirror lines), got {centre_deg:g}")
+        if not 0.0 <= blend_deg <= 30.0:
+            raise ValueError(f"the blend across the wedge's edges must lie in [0, 30] deg "
+                             f"(half the wedge), got {blend_deg:g}")
         self.centre_deg = float(centre_deg)
+        self.blend_deg = float(blend_deg)
+        # The wedge's edges, mirror lines 30 deg either side of its centre.
+        self._edge_mirrors = {side: _mirror(centre_deg + side * 30.0) for side in (-1, 1)}
         self.mats = symmetry_matrices(wheel_azimuths_deg)
         c = math.radians(centre_deg)
         self._towards = np.array([math.cos(c), math.sin(c)])
@@ -103,3 +119,36 @@ class CanonicalFrame:
     def action(G: np.ndarray, action) -> np.ndarray:
         """An action given in the canonical frame, moved back to the robot's."""
         return G.T @ np.asarray(action, dtype=float)
+
+    def edge_blend(self, canonical_observation) -> tuple[float, np.ndarray | None]:
+        """(w, M) for an observation in the wedge: the weight of the mirrored
+        action, 1/2 on the edge, (1 - x)^2 (1 + 2x) / 2 at x = distance /
+        ``blend_deg`` inside, 0 from there on; M, the mirror of the nearer
+        edge (None when w is 0)."""
+        tilt = np.asarray(canonical_observation[0:2], dtype=float)
+        if self.blend_deg <= 0.0 or not np.any(tilt):
+            return 0.0, None
+        offset = (math.degrees(math.atan2(tilt[1], tilt[0])) - self.centre_deg + 180.0) \
+            % 360.0 - 180.0
+        x = max(30.0 - abs(offset), 0.0) / self.blend_deg
+        if x >= 1.0:
+            return 0.0, None
+        return 0.5 * (1.0 - x) ** 2 * (1.0 + 2.0 * x), self._edge_mirrors[1 if offset >= 0 else -1]
+
+    def act(self, actor, observation) -> np.ndarray:
+        """The residual in the robot's frame for a robot-frame observation:
+        ``actor`` maps an observation in the canonical frame to an action
+        there; blended across the wedge's edges (``blend_deg``)."""
+        G, moved = self.observation(observation)
+        action = np.asarray(actor(moved), dtype=float)
+        w, M = self.edge_blend(moved)
+        if w > 0.0:
+            mirrored = M @ np.asarray(actor(move_observation(moved, M)), dtype=float)
+            action = (1.0 - w) * action + w * mirrored
+        return self.action(G, action)
+
+
+def _mirror(line_deg: float) -> np.ndarray:
+    """The reflection of horizontal vectors in the line at ``line_deg``."""
+    d = 2.0 * math.radians(line_deg)
+    return np.array([[math.cos(d), math.sin(d)], [math.sin(d), -math.cos(d)]])
