@@ -114,7 +114,7 @@ def run_perturbation(config: Config, controller: str, policy_path, name: str,
     """One row per value: recovered trials and their fraction; ``label``
     names the controller in the rows and folders (default: ``controller``)."""
     label = label or controller
-    from .sweep import _run_processes, _run_ray
+    from .sweep import MANIFEST, _read_done, _run_processes, _run_ray
 
     rows = []
     for value in values:
@@ -123,14 +123,10 @@ def run_perturbation(config: Config, controller: str, policy_path, name: str,
         folder = Path(out_dir) / label / name / _value_folder(value)
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / "cells.jsonl"
-        done = {}
-        if path.exists():
-            for line in path.read_text().splitlines():
-                try:
-                    row = json.loads(line)
-                except json.JSONDecodeError:  # a kill cut the last line
-                    continue
-                done[(row["alpha_deg"], row["beta_deg"])] = row
+        # A folder of another configuration, controller or policy is refused
+        # (as for the maps), not mixed in.
+        done = _read_done(folder, spec)
+        (folder / MANIFEST).write_text(json.dumps(spec.manifest(), indent=2) + "\n")
         todo = [c for c in trials(name) if c not in done]
         if todo:
             with open(path, "a") as sink:

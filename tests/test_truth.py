@@ -100,6 +100,13 @@ def test_robustness_rows(tmp_path):
     assert rows[1]["recovered_fraction"] < 1.0  # 6 N s topples it in some direction
     assert (tmp_path / "robustness.png").stat().st_size > 5000
     assert "lqr,push,6," in (tmp_path / "robustness.csv").read_text()
+    # The same folder with another configuration is refused, not mixed in.
+    other = tmp_path / "other.yaml"
+    other.write_text("controller:\n  residual_gate_deg: 3.0\n")
+    proc = _robustness("--controller", "lqr", "--perturbation", "push", "--values", "0",
+                       "--out", str(tmp_path), "--config", str(other))
+    assert proc.returncode == 2
+    assert "holds a different sweep" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("args, says", [
