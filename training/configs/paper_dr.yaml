@@ -9,9 +9,9 @@
 # the rollers' 25 % either way, a current limit 25 % either way, gyro-like tilt noise up to
 # 0.3 deg, and up to 4 ms (2 plant steps) of extra delay.
 env_id: BallbotRecovery-v0
-# The robot's own frame, as the shipped randomised policy was trained (before
-# the canonical wedge, controller.residual_wedge_deg, became the default).
-env_config: examples/residual_robot_frame.yaml
+# The residual acts in the canonical wedge (controller.residual_wedge_deg,
+# the default), as the nominal policy does.
+env_config: examples/residual_wedge.yaml
 ddpg:
   hidden_sizes: [64, 64]
   layer_norm: true
