@@ -83,7 +83,9 @@ class CanonicalFrame:
     """``element(observation)`` -> G: the group element that moves the
     observation's tilt into the wedge centred on ``centre_deg`` (which must
     be one of ``wedge_centres_deg``); identity when the tilt is zero.
-    ``observation(obs)`` and ``action(G, a)`` move in and back."""
+    ``observation(obs)`` and ``action(G, a)`` move in and back;
+    ``act(actor, obs)`` does both around an actor, blending its action
+    across the wedge's edges within ``blend_deg`` (0: no blend)."""
 
     def __init__(self, wheel_azimuths_deg, centre_deg: float, blend_deg: float = 0.0):
         if not is_wedge_centre(wheel_azimuths_deg, centre_deg):
