@@ -338,10 +338,13 @@ def _nonnegative(value, name: str) -> None:
 
 
 def _check_wedge(azimuths, centre) -> None:
-    from .control.symmetry import is_wedge_centre, wedge_centres_deg  # (numpy only)
+    from .control.symmetry import (  # (numpy only)
+        is_wedge_centre,
+        three_wheels_120_apart,
+        wedge_centres_deg,
+    )
 
-    gaps = sorted((a - azimuths[0]) % 360.0 for a in azimuths)
-    _require(max(abs(g - 120.0 * i) for i, g in enumerate(gaps)) < 1e-6,
+    _require(three_wheels_120_apart(azimuths),
              "controller.residual_wedge_deg",
              f"needs three wheels 120 deg apart, got {list(azimuths)}")
     centres = wedge_centres_deg(azimuths)

@@ -183,9 +183,10 @@ def symmetry_refusal(config: Config, controller: str) -> str | None:
     the controller has it (the LQR and the MPC on the tilt vector; the
     compound controller only with its residual in the canonical wedge) and
     nothing in ``truth`` picks a direction (noise, a push)."""
+    from .control.symmetry import three_wheels_120_apart
+
     azimuths = list(config.robot.wheel_azimuths_deg)
-    gaps = sorted((a - azimuths[0]) % 360.0 for a in azimuths)
-    if len(azimuths) != 3 or max(abs(g - 120.0 * i) for i, g in enumerate(gaps)) > 1e-6:
+    if not three_wheels_120_apart(azimuths):
         return f"the wheels are not three 120 deg apart ({azimuths})"
     contact = config.contact
     if contact.ball_floor_contact == "compliant_floor" or (

@@ -36,7 +36,15 @@ import math
 import numpy as np
 
 __all__ = ["CanonicalFrame", "direction_orbit", "is_wedge_centre", "move_observation",
-           "symmetry_matrices", "wedge_centres_deg"]
+           "symmetry_matrices", "three_wheels_120_apart", "wedge_centres_deg"]
+
+
+def three_wheels_120_apart(wheel_azimuths_deg) -> bool:
+    """Whether the wheels are three, 120 degrees apart (to 1e-6 deg): the
+    layout whose symmetry the functions here assume."""
+    azimuths = list(wheel_azimuths_deg)
+    gaps = sorted((a - azimuths[0]) % 360.0 for a in azimuths)
+    return len(azimuths) == 3 and max(abs(g - 120.0 * i) for i, g in enumerate(gaps)) < 1e-6
 
 
 def symmetry_matrices(wheel_azimuths_deg) -> list[np.ndarray]:
