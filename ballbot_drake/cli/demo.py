@@ -4,7 +4,7 @@
    recovery-area map, with the comparison figures (comparison.png: LQR and
    compound; comparison_mpc.png: LQR and MPC); by default one direction of
    each orbit of the robot's symmetry is run and the rest are its images
-   (--no-symmetry runs all 12);
+   (--no-symmetry runs every direction: all 12 of the default 30-deg grid);
 2. a tilt where the LQR falls and the compound controller recovers, picked
    from the maps (the paper's example is alpha 210, beta 7.5), and for it
    the paper's figures 7 and 9 (tilt and motor speeds over the first 1.25 s,
