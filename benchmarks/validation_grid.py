@@ -8,8 +8,9 @@ Maps the LQR and each policy (compound) on alpha = 7.5 + 15 k degrees
 (144 cells, around the recovery edge), 5 s episodes, and prints the
 recovered cells of each.  With --mirror-lines, also the six directions on
 the wheels' mirror lines (toward each wheel and away from it: 30, 90, ...,
-330 deg) at the same half-degree betas (36 cells, none on the report grid),
-where the canonical wedge's edges lie.  The shipped policy is the best of
+330 deg for the default wheels, those of --config's wheels otherwise) at the
+same half-degree betas (36 cells, none on the report grid), where the
+canonical wedge's edges lie.  The shipped policy is the best of
 the candidate runs here (docs/results.md), chosen without looking at the
 report grid.
 """
@@ -21,7 +22,6 @@ import sys
 from pathlib import Path
 
 ALPHAS = [7.5 + 15.0 * k for k in range(24)]
-MIRROR_ALPHAS = [30.0 + 60.0 * k for k in range(6)]
 BETAS = [10.5 + k for k in range(6)]
 
 
@@ -50,7 +50,21 @@ def main():
     for path in args.policies:
         if not path.is_file():
             parser.error(f"no policy file {path}")
-    grids = [("", ALPHAS)] + ([(" (mirror lines)", MIRROR_ALPHAS)] if args.mirror_lines else [])
+    grids = [("", ALPHAS)]
+    if args.mirror_lines:
+        from ballbot_drake.control.symmetry import (
+            mirror_line_directions_deg,
+            three_wheels_120_apart,
+        )
+        from ballbot_drake.params import ConfigError, load_config
+
+        try:
+            wheels = load_config(args.config).robot.wheel_azimuths_deg
+        except (ConfigError, OSError) as err:
+            parser.error(str(err))
+        if not three_wheels_120_apart(wheels):
+            parser.error(f"--mirror-lines needs three wheels 120 deg apart, got {wheels}")
+        grids.append((" (mirror lines)", mirror_line_directions_deg(wheels)))
     runs = ([] if args.no_lqr else [("lqr", "lqr", None)]) + \
         [(str(path), "compound", str(path)) for path in args.policies]
     for name, controller, policy in runs:

@@ -8,6 +8,7 @@ import pytest
 
 from ballbot_drake.control.symmetry import (
     CanonicalFrame,
+    mirror_line_directions_deg,
     move_observation,
     symmetry_matrices,
     wedge_centres_deg,
@@ -22,6 +23,9 @@ def direction_deg(v) -> float:
 
 
 def test_wedges_lie_between_the_mirror_lines():
+    assert mirror_line_directions_deg(WHEELS) == [30.0, 90.0, 150.0, 210.0, 270.0, 330.0]
+    assert mirror_line_directions_deg([0.0, 120.0, 240.0]) == [0.0, 60.0, 120.0, 180.0, 240.0,
+                                                               300.0]
     assert wedge_centres_deg(WHEELS) == [0.0, 60.0, 120.0, 180.0, 240.0, 300.0]
 
 

@@ -88,10 +88,16 @@ def move_observation(observation: np.ndarray, G: np.ndarray) -> np.ndarray:
     return out
 
 
+def mirror_line_directions_deg(wheel_azimuths_deg) -> list[float]:
+    """The six directions on the mirror lines (deg, in [0, 360), sorted):
+    toward each wheel and away from it."""
+    return sorted({(a + s) % 360.0 for a in wheel_azimuths_deg for s in (0.0, 180.0)})
+
+
 def wedge_centres_deg(wheel_azimuths_deg) -> list[float]:
     """The six wedges' centre directions (deg, in [0, 360)): halfway between
-    neighbouring mirror lines (each wheel's direction and its opposite)."""
-    lines = sorted({(a + s) % 360.0 for a in wheel_azimuths_deg for s in (0.0, 180.0)})
+    neighbouring mirror lines."""
+    lines = mirror_line_directions_deg(wheel_azimuths_deg)
     return sorted(((lo + hi) / 2.0) % 360.0
                   for lo, hi in zip(lines, lines[1:] + [lines[0] + 360.0]))
 
