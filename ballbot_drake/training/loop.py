@@ -96,6 +96,7 @@ from ballbot_drake.training.logs import (
     plot_learning_curve,
     scalar_info,
 )
+from ballbot_drake.training.noise import plan_action
 from ballbot_drake.training.replay import ReplayBuffer
 
 __all__ = [
@@ -280,16 +281,9 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
 
 
 def _plan_action(agent: DDPG, env, at_step: int) -> tuple[np.ndarray | None, np.ndarray]:
-    """The normalised action of step ``at_step`` as (fixed action, None) or
-    (None, noise for the actor's action): warm-up or actor + noise."""
-    d = agent.config
-    if at_step < d.warmup_steps and d.warmup != "actor":
-        if d.warmup == "zero":  # env action 0: for a residual env, the controller alone
-            base = np.clip(agent.unscale_action(np.zeros(env.action_space.shape[0])), -1.0, 1.0)
-        else:  # "uniform"
-            base = agent.unscale_action(env.action_space.sample())
-        return np.clip(base + agent.noise(), -1.0, 1.0), None
-    return None, agent.noise()  # warm-up "actor" too: the actor + noise
+    """``noise.plan_action`` with the agent's noise and the env's action space."""
+    return plan_action(agent, at_step, agent.noise,
+                       lambda: agent.unscale_action(env.action_space.sample()))
 
 
 def _learn(agent: DDPG, buffer: ReplayBuffer, state: RunState, augment, at_step: int) -> None:

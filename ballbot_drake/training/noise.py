@@ -88,3 +88,20 @@ def make_noise(
     if noise_type == "none":
         return ActionNoise(act_dim, rng)
     raise ValueError(f"unknown noise type {noise_type!r} (gaussian, ou or none)")
+
+
+def plan_action(agent, at_step: int, noise, uniform_unit) -> tuple[np.ndarray | None, np.ndarray]:
+    """The normalised action of step ``at_step`` as (fixed action, None) in
+    the warm-up, or (None, noise for the actor's action) after it (warm-up
+    "actor" too).  ``noise()`` draws the exploration noise and
+    ``uniform_unit()`` a uniform action in normalised units (warm-up
+    "uniform"): the single-env loop passes its own streams, each env
+    worker's lane its episode's (training/workers.py)."""
+    d = agent.config
+    if at_step < d.warmup_steps and d.warmup != "actor":
+        if d.warmup == "zero":  # env action 0: for a residual env, the controller alone
+            base = np.clip(agent.unscale_action(np.zeros(agent.act_dim)), -1.0, 1.0)
+        else:  # "uniform"
+            base = uniform_unit()
+        return np.clip(base + noise(), -1.0, 1.0), None
+    return None, noise()

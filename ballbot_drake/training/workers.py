@@ -37,7 +37,7 @@ import functools
 import numpy as np
 
 from ballbot_drake.training.errors import TrainingError
-from ballbot_drake.training.noise import make_noise
+from ballbot_drake.training.noise import make_noise, plan_action
 from ballbot_drake.training.remote_env import SPIN_S, EnvHost, SubprocessEnv, allowed_cpus
 
 
@@ -233,11 +233,5 @@ class Lane:
     def plan(self, agent, at_step: int):
         """(fixed unit action, None) in the warm-up, else (None, noise): as the
         single-env loop, from the episode's own stream."""
-        d = agent.config
-        if at_step < d.warmup_steps and d.warmup != "actor":
-            if d.warmup == "zero":
-                base = np.clip(agent.unscale_action(np.zeros(agent.act_dim)), -1.0, 1.0)
-            else:  # "uniform" over the action box, in normalised units
-                base = self.rng.uniform(-1.0, 1.0, agent.act_dim)
-            return np.clip(base + self.noise(), -1.0, 1.0), None
-        return None, self.noise()
+        return plan_action(agent, at_step, self.noise,
+                           lambda: self.rng.uniform(-1.0, 1.0, agent.act_dim))
