@@ -116,8 +116,8 @@ def test_compound_comes_to_rest_after_a_recovery(runner, alpha, beta):
     """From 10 s to 30 s after a recovery the compound controller rests like
     the LQR: tilt at most 0.3 deg, the ball at most 0.03 m/s (directions
     off the evaluation and report grids).  Without the residual gate the
-    policy trained without it wanders by about 3 deg, the ball rolling at
-    0.4 m/s (docs/results.md)."""
+    policy trained without it wanders by about 3.3 deg, the ball rolling at
+    0.3 m/s (docs/results.md)."""
     import numpy as np
 
     result = runner("compound", policy=POLICY).run(alpha, beta, 30.0)
