@@ -150,6 +150,23 @@ def test_existing_run_is_not_overwritten_without_force(tmp_path):
     assert (tmp_path / "run" / CHECKPOINT).read_bytes() == before
 
 
+def test_keep_evaluated_actors_writes_each_evaluated_actor(tmp_path):
+    run = tmp_path / "run"
+    train(tiny_config(400, **{"train.keep_evaluated_actors": True}), run, progress=False)
+    actors = sorted(p.name for p in (run / "actors").glob("*.pt"))
+    assert actors == ["step_000000.pt", "step_000200.pt", "step_000400.pt"]
+    # The last one is the final actor, and each one's JSON says its step.
+    final = load_policy(run / "policy.pt").actor.state_dict()
+    last = load_policy(run / "actors" / "step_000400.pt").actor.state_dict()
+    assert all(torch.equal(final[k], last[k]) for k in final)
+    for name in actors:
+        meta = json.loads((run / "actors" / name.replace(".pt", ".json")).read_text())
+        assert meta["steps"] == int(name[5:11])
+    # --force clears them with the rest of the run.
+    train(tiny_config(200, **{"train.eval_every": 1000}), run, force=True, progress=False)
+    assert not (run / "actors").exists()
+
+
 class _TiltEnv(gym.Wrapper):
     """Pendulum that offers a fixed evaluation set and reports "recovered"."""
 

@@ -34,6 +34,7 @@ CHECKPOINT = "checkpoint.pt"
 CHECKPOINT_FORMAT = "ballbot-drake-checkpoint"
 CHECKPOINT_VERSION = 1
 # What --force removes from a run folder before a new run (the logs are rewritten).
+ACTORS_DIR = "actors"  # train.keep_evaluated_actors: every evaluated actor
 RUN_FILES = (CHECKPOINT, "policy.pt", "policy.json", "best_policy.pt", "best_policy.json")
 
 
@@ -205,6 +206,7 @@ def clear_run_dir(run_dir: Path) -> None:
         for name in RUN_FILES:
             (run_dir / name).unlink(missing_ok=True)
         shutil.rmtree(run_dir / "tensorboard", ignore_errors=True)
+        shutil.rmtree(run_dir / ACTORS_DIR, ignore_errors=True)
 
 
 # --------------------------------------------------------------------------
@@ -238,7 +240,9 @@ class PolicyWriter:
                 config.env_config or None).controller.residual_wedge_deg
 
     def write(self, stem: str, agent, state: RunState, **extra) -> Path:
+        """STEM may name a subfolder of the run folder (made where missing)."""
         config = self.config
+        (self.run_dir / stem).parent.mkdir(parents=True, exist_ok=True)
         meta = {"env_id": config.env_id, "config": config_to_dict(config),
                 "seed": config.train.seed, "steps": state.step,
                 "episodes": state.episodes_done, "wall_time": round(state.wall_time(), 3),

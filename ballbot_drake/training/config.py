@@ -103,6 +103,10 @@ class TrainConfig:
     eval_episodes: int = 10  # unless the env provides eval_reset_options
     eval_seed: int = 10_000  # eval episode i is reset with eval_seed + i
     checkpoint_every: int = 10_000  # at the first episode end after each multiple
+    # Also keep every evaluated actor, as actors/step_NNNNNN.pt (and .json):
+    # candidates for selection on a validation grid besides best_policy.pt
+    # and policy.pt (about 26 kB each for the paper's networks).
+    keep_evaluated_actors: bool = False
     seed: int = 0
     torch_threads: int = 1  # torch.set_num_threads; 0 leaves torch's default
     # Step the training env in its own process, which also acts (with a NumPy

@@ -46,7 +46,8 @@ every ``eval_every`` steps.
 
 Files in the run folder: checkpoint.pt, progress.csv (one row per
 evaluation), episodes.csv (one row per training episode), learning_curve.png,
-policy.pt, policy.json, best_policy.pt, best_policy.json, and tensorboard/
+policy.pt, policy.json, best_policy.pt, best_policy.json, actors/ (with
+``train.keep_evaluated_actors``: every evaluated actor), and tensorboard/
 when torch.utils.tensorboard imports.
 """
 
@@ -64,6 +65,7 @@ import numpy as np
 import torch
 
 from ballbot_drake.training.checkpoints import (
+    ACTORS_DIR,
     CHECKPOINT,
     CHECKPOINT_FORMAT,
     CHECKPOINT_VERSION,
@@ -333,6 +335,10 @@ def _evaluate(agent: DDPG, eval_env, eval_set, stop, state: RunState, rate: Step
         "eval_recovered_fraction": result.recovered_fraction,
         "eval_nonfinite_episodes": result.nonfinite_episodes,
         **state.losses, "n_updates": agent.n_updates})
+    if policies.config.train.keep_evaluated_actors:
+        policies.write(f"{ACTORS_DIR}/step_{state.step:06d}", agent, state,
+                       evaluation=dataclasses.asdict(result),
+                       selected_as=f"the actor evaluated at step {state.step}")
     if state.best_score is None or result.score() > state.best_score:
         state.best_score = result.score()
         policies.write("best_policy", agent, state, evaluation=dataclasses.asdict(result),
