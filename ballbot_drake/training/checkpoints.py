@@ -33,8 +33,9 @@ from ballbot_drake.typed_yaml import short_error
 CHECKPOINT = "checkpoint.pt"
 CHECKPOINT_FORMAT = "ballbot-drake-checkpoint"
 CHECKPOINT_VERSION = 1
-# What --force removes from a run folder before a new run (the logs are rewritten).
 ACTORS_DIR = "actors"  # train.keep_evaluated_actors: every evaluated actor
+# What --force removes from a run folder before a new run (the logs are
+# rewritten; tensorboard/ and ACTORS_DIR go too).
 RUN_FILES = (CHECKPOINT, "policy.pt", "policy.json", "best_policy.pt", "best_policy.json")
 
 
