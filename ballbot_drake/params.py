@@ -578,6 +578,10 @@ def load_config(path: str | Path | None = None) -> Config:
             )
         except (RuntimeError, TypeError, ValueError, KeyError) as err:
             raise ConfigError(f"{path}: {short_error(err)}") from None
+        try:
+            return validate(config)
+        except ConfigError as err:  # a value out of range: say in which file
+            raise ConfigError(f"{path}: {err}") from None
     return validate(config)
 
 

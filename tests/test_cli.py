@@ -52,13 +52,16 @@ def exit_code(args) -> int:
     (["simulate", "--beta", "5", "--controller", "pid"], "controller"),
     (["simulate", "--beta", "5", "--config", "missing.yaml"], "not found"),
     (["simulate", "--beta", "5", "--duration", "0"], "duration"),
-    (["simulate", "--beta", "5", "--bogus"], "unrecognized"),
+    (["simulate", "--beta", "5", "--bogus"],
+     "ballbot simulate: error: unrecognized arguments: --bogus"),
     (["simulate", "--beta", "5", "--controller", "lqr", "--policy", "x.pt"], "policy"),
     (["frobnicate"], "frobnicate"),
     (["recovery-map", "--out", "x", "--beta-step", "0"], "beta-step"),
     (["recovery-map", "--out", "x", "--beta-step", "-2"], "beta-step"),
     (["recovery-map", "--out", "x", "--beta-max", "61"], "beta-max"),
-    (["recovery-map", "--out", "x", "--controller", "compound"], "policy"),
+    (["recovery-map", "--out", "x", "--controller", "compound", "--policy", "missing.pt"],
+     "not found"),
+    (["recovery-map", "--out", "x", "--policy", "x.pt"], "only used with --controller compound"),
     (["recovery-map", "--out", "x", "--workers", "0"], "workers"),
     (["recovery-map", "--out", "x", "--backend", "ray", "--ray-address", "127.0.0.1:1"],
      "cannot reach"),
@@ -104,6 +107,13 @@ def test_demo_end_to_end_on_a_tiny_grid(tmp_path):
         assert (out / f"recovery_{name}.png").is_file()
     for png in ("comparison.png", "comparison_mpc.png", "time_figures.png"):
         assert (out / png).stat().st_size > 10_000
+
+
+def test_output_cut_short_by_its_reader_is_not_a_traceback():
+    """`ballbot design | true`: the reader has left, the command exits quietly."""
+    proc = subprocess.run(f"{sys.executable} -m ballbot_drake design | true", shell=True,
+                          capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr
 
 
 def test_design_json():

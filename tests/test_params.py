@@ -49,9 +49,11 @@ def test_derived_motor_figures():
     ("bogus:\n  x: 1\n", "bogus"),
 ])
 def test_bad_values_are_refused_naming_the_field(tmp_path, text, field):
+    path = write(tmp_path, text)
     with pytest.raises(ConfigError) as err:
-        load_config(write(tmp_path, text))
+        load_config(path)
     assert field in str(err.value)
+    assert str(err.value).startswith(f"{path}: "), "and the file"
 
 
 def test_missing_file_and_bad_yaml(tmp_path):

@@ -276,3 +276,32 @@ def test_nan_policy_episodes_are_reported_as_failed_not_a_crash(tmp_path, capsys
     code = main(["evaluate", "--env", "Pendulum-v1", "--policy", str(path), "--episodes", "2"])
     assert code == 0
     assert "2 episode(s) ended by a non-finite action" in capsys.readouterr().out
+
+
+SHIPPED = ROOT / "training" / "policies" / "compound_ddpg.pt"
+
+
+def test_evaluate_refuses_an_environment_in_another_frame(capsys):
+    """The shipped policy acts in the canonical wedge; an env in the robot's
+    frame would feed it observations it never learned: exit 2, one line."""
+    code = main(["evaluate", "--policy", str(SHIPPED), "--episodes", "1",
+                 "--env-config", str(ROOT / "examples" / "residual_robot_frame.yaml")])
+    assert code == 2
+    assert error_lines(capsys.readouterr().err) == [
+        "ballbot evaluate: error: the policy acts in the wedge at 120 deg, the environment "
+        "in the robot's frame (controller.residual_wedge_deg); give --env-config"]
+
+
+def test_evaluate_env_config_errors_are_one_line(tmp_path, capsys):
+    code = main(["evaluate", "--policy", str(SHIPPED), "--env-config",
+                 str(tmp_path / "missing.yaml")])
+    assert code == 2
+    assert error_lines(capsys.readouterr().err) == [
+        f"ballbot evaluate: error: --env-config: no such file: {tmp_path / 'missing.yaml'}"]
+    path = _pendulum_policy(tmp_path / "p.pt")
+    code = main(["evaluate", "--env", "Pendulum-v1", "--policy", str(path),
+                 "--env-config", str(ROOT / "examples" / "residual_wedge.yaml")])
+    assert code == 2
+    assert error_lines(capsys.readouterr().err) == [
+        "ballbot evaluate: error: --env-config is for the Ballbot environments, not "
+        "'Pendulum-v1'"]

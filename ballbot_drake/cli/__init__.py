@@ -59,12 +59,15 @@ def build_parser() -> argparse.ArgumentParser:
     add_demo_parser(sub)
     add_bound_parser(sub)
     add_robustness_parser(sub)
+    parser.commands = sub.choices  # name -> its parser, for main's errors
     return parser
 
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:  # named by the subcommand, whose --help lists what it takes
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
     if argv is None:  # the command itself: simulate with tcmalloc where installed
         import os
 
@@ -85,3 +88,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         return 130
+    except BrokenPipeError:  # e.g. `ballbot design --json | head`: the reader left
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141

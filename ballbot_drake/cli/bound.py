@@ -24,7 +24,9 @@ def add_bound_parser(subparsers) -> None:
                        help="one direction, degrees from world +x about +z")
     which.add_argument("--alpha-step", type=number_arg("alpha step", positive=True),
                        help="every direction 0, S, 2S, ... < 360 (needs --out)")
-    p.add_argument("--out", type=Path, help="folder for bound.json, bound.csv, bound.png")
+    p.add_argument("--out", type=Path,
+                   help="folder for bound.json (with --alpha: its one row), and with "
+                        "--alpha-step bound.csv and bound.png")
     p.add_argument("--maps", type=Path, nargs="*", default=[], metavar="DIR",
                    help="recovery-map folders (ballbot recovery-map / compare --out/NAME) "
                         "to draw under the bound")
@@ -62,10 +64,16 @@ def run_bound(args) -> int:
     config = config_from(args)
     settings = _settings(args)
     if args.alpha is not None:
+        if args.maps:
+            raise UserError("--maps draws the bound of every direction: use it with "
+                            "--alpha-step")
         row = beta_bound(config, args.alpha, settings, high_deg=args.beta_max)
         if args.replay:
             row |= replay_check(config, row, settings)
         row.pop("trajectory")
+        if args.out is not None:
+            args.out.mkdir(parents=True, exist_ok=True)
+            (args.out / "bound.json").write_text(json.dumps(row, indent=2) + "\n")
         if args.json:
             print(json.dumps(row))
         else:
@@ -75,6 +83,8 @@ def run_bound(args) -> int:
                   f"{row['wall_s']:.0f} s)")
             if args.replay:
                 print(_replay_text(row))
+            if args.out is not None:
+                print(f"wrote {args.out}/bound.json")
         return 0
     if args.out is None:
         raise UserError("--alpha-step needs --out")

@@ -114,7 +114,7 @@ def add_backend_options(p) -> None:
     p.add_argument("--workers", type=workers_arg, default=None,
                    help="parallel workers (default: one a core)")
     p.add_argument("--backend", choices=BACKENDS, default="process",
-                   help="process: a local process pool; ray: Ray tasks on a local Ray or a "
+                   help="process: a local process pool; ray: Ray actors on a local Ray or a "
                         "cluster (pip install '.[ray]') (default: %(default)s)")
     p.add_argument("--ray-address", default=None,
                    help="address of an existing Ray cluster, e.g. ray://head:10001 or auto")
@@ -140,7 +140,8 @@ def backend_from(args) -> dict:
 
 
 def policy_path_from(policy) -> Path:
-    """--policy of compare and demo: the shipped policy without it; it must exist."""
+    """--policy of the compound controller's maps: the shipped policy without it;
+    it must exist."""
     from ..paths import DEFAULT_POLICY
     from ..sweep import SweepError
 

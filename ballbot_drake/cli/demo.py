@@ -43,7 +43,8 @@ def add_demo_parser(subparsers) -> None:
     add_grid_options(p, alpha_step=30.0, beta_max=21.0, beta_step=1.5)
     add_symmetry_option(p, default=True)
     add_backend_options(p)
-    p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder")
+    p.add_argument("--out", type=Path, default=Path("demo_out"),
+                   help="output folder (default: demo_out)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     add_config_option(p)
     p.set_defaults(func=run_demo)
@@ -64,11 +65,12 @@ def run_demo(args) -> int:
 
     start = time.perf_counter()
     config = config_from(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     policy_path = policy_path_from(args.policy)
+    policy = load_policy(policy_path)  # a bad file stops here, before any output
     grid = grid_from(args)
     duration = duration_from(args, config)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     print(f"ballbot demo: {len(grid.cells())} tilts x 3 controllers, {duration:g} s each; "
           f"policy {policy_path}", flush=True)
     if args.symmetry:
@@ -83,7 +85,6 @@ def run_demo(args) -> int:
 
     (alpha, beta), why = pick_case(comparison)
     print(f"time figures at alpha {alpha:g}, beta {beta:g} deg: {why}", flush=True)
-    policy = load_policy(policy_path)
     episodes = {}
     for name, pol in (("lqr", None), ("compound", policy), ("mpc", None)):
         result, html = replay_html(config, name, alpha, beta, duration, pol)

@@ -33,7 +33,9 @@ def add_maps_parsers(subparsers) -> None:
     p.add_argument("--controller", choices=("lqr", "compound", "mpc"), default="lqr",
                    help="the controller to map: lqr, compound (LQR + DDPG residual) or mpc "
                         "(the constrained MPC) (default: %(default)s)")
-    p.add_argument("--policy", type=Path, help="policy file for --controller compound")
+    p.add_argument("--policy", type=Path,
+                   help="policy file for --controller compound (default: the shipped "
+                        "training/policies/compound_ddpg.pt)")
     add_grid_options(p)
     add_symmetry_option(p)
     add_backend_options(p)
@@ -65,8 +67,11 @@ def run_recovery_map(args) -> int:
     from ..sweep import make_spec, run_map
 
     config = config_from(args)
+    policy = args.policy
+    if args.controller == "compound":
+        policy = policy_path_from(policy)
     spec = make_spec(config, args.controller, grid_from(args), duration_from(args, config),
-                     args.policy, symmetry=args.symmetry)
+                     policy, symmetry=args.symmetry)
     result = run_map(config, spec, args.out, **backend_from(args))
     summary = result.summary()
     if args.json:

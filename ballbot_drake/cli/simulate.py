@@ -11,7 +11,7 @@ def add_simulate_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "simulate", help="simulate one recovery from an initial tilt",
         description="Tilt the settled robot by BETA toward ALPHA (zero velocity), simulate, "
-                    "and judge the outcome. Writes recovery.png (tilt and motor speeds "
+                    "and judge the outcome. Writes recovery.png (tilt, wheel speeds and torques "
                     "against time), replay.html (a self-contained Meshcat replay) and "
                     "result.json into --out.")
     p.add_argument("--controller", choices=("passive", "lqr", "compound", "mpc"),

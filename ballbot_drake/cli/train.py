@@ -86,12 +86,18 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
 def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "evaluate", help="run a saved policy deterministically",
-        description="Run N deterministic episodes of a saved policy (reset seeds S..S+N-1) "
-                    "and print the mean and std of the return.")
+        description="Run EPISODES deterministic episodes of a saved policy (reset seeds "
+                    "SEED..SEED+EPISODES-1) in the environment it was trained in, and print "
+                    "the mean and std of the return (and, for the Ballbot envs, the share "
+                    "recovered).")
     p.add_argument("--env", help="gymnasium environment id (default: the policy's env_id)")
+    p.add_argument("--env-config", type=Path, metavar="FILE",
+                   help="parameter YAML for the Ballbot envs (default: the env_config the "
+                        "policy was trained with, from its file)")
     p.add_argument("--policy", type=Path, required=True, help="policy.pt file")
-    p.add_argument("--episodes", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=10, help="number of episodes (default: 10)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="reset seed of the first episode (default: 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_evaluate)
     return p
@@ -161,6 +167,48 @@ def run_train(args) -> int:
     return 0
 
 
+def _evaluation_env_config(args, policy, env_id: str) -> str:
+    """The parameter file for evaluating ``policy`` ("" = the defaults):
+    --env-config, or the one its training run used (a relative path is
+    looked up from here, then from the project's root)."""
+    from ..paths import REPO_ROOT
+    from ..training.errors import TrainingError
+
+    if args.env_config is not None:
+        if not env_id.startswith("Ballbot"):
+            raise TrainingError(f"--env-config is for the Ballbot environments, not '{env_id}'")
+        if not args.env_config.is_file():
+            raise TrainingError(f"--env-config: no such file: {args.env_config}")
+        return str(args.env_config)
+    trained = (policy.metadata.get("config") or {}).get("env_config") or ""
+    if not trained or not env_id.startswith("Ballbot"):
+        return ""
+    for candidate in (Path(trained), REPO_ROOT / trained):
+        if candidate.is_file():
+            return str(candidate)
+    raise TrainingError(f"the policy was trained with env_config {trained}, which is not "
+                        "found here; give --env-config FILE")
+
+
+def _check_policy_frame(env, policy) -> None:
+    """A Ballbot policy acts in the frame it was trained in (its file says)."""
+    from ..policy import canonical_frame
+    from ..training.envs import env_attr
+    from ..training.policy_io import PolicyFileError
+
+    config = env_attr(env, "config")
+    if config is None or not hasattr(config, "controller"):
+        return
+    env_frame = config.controller.residual_wedge_deg
+    if policy.residual_wedge_deg != env_frame:
+        def name(centre):
+            return "the robot's frame" if centre is None else f"the wedge at {centre:g} deg"
+        raise PolicyFileError(
+            f"the policy acts in {name(policy.residual_wedge_deg)}, the environment in "
+            f"{name(env_frame)} (controller.residual_wedge_deg); give --env-config")
+    canonical_frame(config, policy.residual_wedge_deg)  # a wedge this robot has
+
+
 def run_evaluate(args) -> int:
     from ..training.envs import make_env
     from ..training.errors import TrainingError
@@ -174,7 +222,9 @@ def run_evaluate(args) -> int:
         env_id = args.env or policy.env_id
         if not env_id:
             raise TrainingError("the policy names no environment; give --env")
-        env = make_env(env_id)
+        env_config = _evaluation_env_config(args, policy, env_id)
+        env = make_env(env_id, env_config)
+        _check_policy_frame(env, policy)
         policy.check_observation_size(env.observation_space.shape[0])
         if env.action_space.shape[0] != policy.act_dim:
             raise PolicyFileError(f"policy gives actions of size {policy.act_dim}, "
@@ -188,7 +238,8 @@ def run_evaluate(args) -> int:
         env.close()
     if args.json:
         print(json.dumps({
-            "env": env_id, "policy": str(args.policy), "episodes": args.episodes,
+            "env": env_id, "env_config": env_config or None, "policy": str(args.policy),
+            "episodes": args.episodes,
             "seed": args.seed, "mean_return": result.mean_return,
             "std_return": result.std_return, "recovered_fraction": result.recovered_fraction,
             "nonfinite_episodes": result.nonfinite_episodes, "returns": result.returns,

@@ -27,7 +27,9 @@ returned as it is: the caller decides (``Policy.is_finite(action)``).
 
 import math
 import os
+import pickle
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -153,12 +155,21 @@ def load_policy(path) -> Policy:
     if not path.is_file():
         raise PolicyFileError(f"policy file not found: {path}")
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch's notes on a foreign pickle's protocol
+            warnings.simplefilter("ignore", UserWarning)
+            data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:
-        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        # torch's own message is about its loader's options (and read in one
+        # line, advises weights_only=False: unsafe, and no help for a file
+        # that is not a checkpoint at all); name the error, not the advice.
+        why = type(err).__name__
+        if isinstance(err, pickle.UnpicklingError) or "Weights only load failed" in str(err):
+            why = "not a PyTorch file of plain tensors and values"
+        elif isinstance(err, (EOFError, RuntimeError)):
+            why = f"truncated, or not a PyTorch file: {type(err).__name__}"
         raise PolicyFileError(
-            f"{path} is not a readable policy file (torch.load failed: {first[:200]})"
-        ) from None
+            f"{path} is not a readable policy file ({why}; policies are written by "
+            "`ballbot train`)") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise PolicyFileError(f"{path} is not a ballbot-drake policy file (no format "
                               f"'{FORMAT}')")
