@@ -94,6 +94,8 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         self._scale = residual_scale(config)
         # The agent's frame (None: the robot's).
         self._frame = canonical_frame(config, config.controller.residual_wedge_deg)
+        # For the agent (ddpg.wedge_blend): the frame, whose blend the diagram applies.
+        self.canonical_frame = self._frame
         self._G = np.eye(2)  # the current observation's move into it
         self._duration = config.episode.duration
         self._step_period = config.controller.residual_period

@@ -342,6 +342,8 @@ def test_shipped_configs_load():
     ("ddpg:\n  hidden_sizes: [64, 0.5]\n", "ddpg.hidden_sizes"),
     ("train:\n  eval_every: 0\n", "train.eval_every"),
     ("trian:\n  seed: 1\n", "trian"),
+    ("ddpg:\n  wedge_blend: true\ntrain:\n  env_workers: 2\n", "ddpg.wedge_blend"),
+    ("ddpg:\n  wedge_blend: true\n  explicit_backward: true\n", "ddpg.wedge_blend"),
 ])
 def test_bad_config_values_name_the_field(tmp_path, text, field):
     path = tmp_path / "bad.yaml"
@@ -408,3 +410,75 @@ def test_bad_policy_files_raise_one_clear_error(tmp_path):
     torch.save(data, tmp_path / "shape.pt")
     with pytest.raises(PolicyFileError, match="do not match its declared architecture"):
         load_policy(tmp_path / "shape.pt")
+
+
+# ---- the actor blended across the wedge's edges (ddpg.wedge_blend) ---------
+
+
+def test_wedge_blended_actor_is_the_diagrams_blend():
+    """The agent's blended actor gives, for any observation, the residual the
+    compound controller in the diagram computes (CanonicalFrame.act): the
+    same actor, the same blend, including tilts on and beside the edges."""
+    from ballbot_drake.control.symmetry import CanonicalFrame
+    from ballbot_drake.policy import OBSERVATION_SCALE
+    from ballbot_drake.training.ddpg import WedgeBlendedActor
+
+    torch.manual_seed(3)
+    actor = Actor(7, 2, [32, 32], layer_norm=True, final_layer_init=None)
+    frame = CanonicalFrame([90.0, 210.0, 330.0], 120.0, blend_deg=5.0)
+    blended = WedgeBlendedActor(actor, frame.centre_deg, frame.blend_deg, frame.edge_mirrors)
+
+    def raw(physical_obs):  # the actor on a physical observation, in the wedge
+        obs = torch.as_tensor(np.asarray(physical_obs) / OBSERVATION_SCALE, dtype=torch.float32)
+        return actor(obs).detach().numpy().astype(float)
+
+    rng = np.random.default_rng(0)
+    alphas = np.concatenate([rng.uniform(0, 360, 40), [30, 90, 150, 91, 88.5, 33, 27.5, 210.2]])
+    blended_any = 0
+    for alpha in alphas:
+        a = math.radians(alpha)
+        beta = rng.uniform(0.05, 0.3)
+        obs = np.concatenate([beta * np.array([math.cos(a), math.sin(a)]), rng.normal(0, 1, 2),
+                              [0.01 * rng.normal()], rng.normal(0, 0.5, 2)])
+        expected = frame.act(raw, obs)
+        G, moved = frame.observation(obs)
+        w, _ = frame.edge_blend(moved)
+        blended_any += w > 0
+        got = G.T @ blended(torch.as_tensor(moved / OBSERVATION_SCALE,
+                                            dtype=torch.float32)).detach().numpy()
+        np.testing.assert_allclose(got, expected, atol=2e-6, err_msg=f"alpha {alpha}")
+    assert blended_any >= 8  # the edges were exercised
+    # A batch gives the rows' actions, and the gradient reaches the actor.
+    batch = torch.randn(16, 7)
+    out = blended(batch)
+    assert out.shape == (16, 2)
+    np.testing.assert_allclose(out[3].detach().numpy(), blended(batch[3]).detach().numpy(),
+                               atol=1e-6)
+    out.sum().backward()
+    assert actor.out.weight.grad is not None and actor.out.weight.grad.abs().sum() > 0
+
+
+def test_agent_with_wedge_blend_acts_and_learns_through_the_blend():
+    from ballbot_drake.control.symmetry import CanonicalFrame
+
+    frame = CanonicalFrame([90.0, 210.0, 330.0], 120.0, blend_deg=5.0)
+    config = DDPGConfig(hidden_sizes=[16, 16], batch_size=8, wedge_blend=True,
+                        final_layer_init=None)
+    agent = DDPG(7, 2, [-1, -1], [1, 1], config, np.random.default_rng(0),
+                 canonical_frame=frame)
+    # Every vector on the wedge's edge (the mirror line toward 90 deg): the
+    # observation is its own mirror image, and so is the blended action.
+    on_edge = np.array([0.0, 0.5, 0.0, 0.3, 0.01, 0.0, -0.4])
+    action = agent.act_unit(on_edge)
+    line = np.array([0.0, 1.0])
+    assert abs(action @ np.array([1.0, 0.0])) < 1e-6 and abs(action @ line) > 0
+    raw = agent.actor(torch.as_tensor(on_edge, dtype=torch.float32)).detach().numpy()
+    assert not np.allclose(raw, action, atol=1e-4)  # the raw actor is not
+    buf = ReplayBuffer(32, 7, 2, np.random.default_rng(1))
+    for _ in range(32):
+        buf.add(np.random.randn(7), np.random.uniform(-1, 1, 2), 0.1, np.random.randn(7), False)
+    before = copy.deepcopy(agent.actor.state_dict())
+    agent.update(buf.sample(8))
+    assert any(not torch.equal(before[k], v) for k, v in agent.actor.state_dict().items())
+    with pytest.raises(ValueError, match="wedge_blend"):
+        DDPG(7, 2, [-1, -1], [1, 1], config)

@@ -135,6 +135,12 @@ class CanonicalFrame:
         # Row k: u_c^T G_k, so that (rows @ t)[k] = u_c . (G_k t).
         self._rows = np.array([self._towards @ G for G in self.mats])
 
+    @property
+    def edge_mirrors(self) -> tuple[np.ndarray, np.ndarray]:
+        """The mirrors of the wedge's edges: (the one below the centre, the one
+        above), as 2 x 2 matrices on horizontal vectors."""
+        return self._edge_mirrors[-1], self._edge_mirrors[1]
+
     def element(self, observation) -> np.ndarray:
         tilt = np.asarray(observation[0:2], dtype=float)
         if not np.any(tilt):

@@ -89,6 +89,13 @@ class DDPGConfig:
     # numbers bit for bit (the same kernels in the same order), about 2x
     # cheaper on these small networks.
     explicit_backward: bool = False
+    # Act, and learn, as the compound controller in the diagram applies the
+    # actor: blended across the canonical wedge's edges
+    # (controller.residual_wedge_blend_deg of the env's config;
+    # ddpg.WedgeBlendedActor).  The gym env itself does not blend (it
+    # cannot: the blend evaluates the actor twice); off, a policy learns
+    # without the blend it is deployed with.  Not in the paper: an extension.
+    wedge_blend: bool = False
 
 
 WORKER_BACKENDS = ("process", "ray")
@@ -356,4 +363,10 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
     _require(not (t.async_env and t.env_workers > 0), "train.async_env",
              "and train.env_workers exclude each other (the workers step asynchronously "
              "already): set one")
+    _require(not d.wedge_blend or (not d.explicit_backward and not t.async_env
+                                   and t.env_workers == 0), "ddpg.wedge_blend",
+             "acts in the loop's own env only, with autograd: not with ddpg.explicit_backward, "
+             "train.async_env or train.env_workers")
+    _require(not d.wedge_blend or config.env_id.startswith("Ballbot"), "ddpg.wedge_blend",
+             "is for the Ballbot environments (their canonical wedge)")
     return config

@@ -113,6 +113,49 @@ class Critic(nn.Module):
         return [linear.weight for linear in self.body.linears]
 
 
+class WedgeBlendedActor(nn.Module):
+    """The actor as the compound controller applies it in a canonical wedge
+    (``control.symmetry.CanonicalFrame.act``), for ``ddpg.wedge_blend``:
+    within ``blend_deg`` of the wedge's edge the action is blended with the
+    mirror image of the action at the mirrored observation, weight
+    (1 - x)^2 (1 + 2x) / 2 at x = distance / ``blend_deg``.  Observations
+    are the env's normalised ones; the tilt, tilt-rate and ball-velocity
+    pairs share a scale each, so the mirrors act on them as on physical
+    vectors.  Gradients flow through both evaluations of the actor."""
+
+    PAIRS = (slice(0, 2), slice(2, 4), slice(5, 7))  # horizontal vectors
+
+    def __init__(self, actor: Actor, centre_deg: float, blend_deg: float, mirrors):
+        super().__init__()
+        self.actor = actor
+        self.centre_deg, self.blend_deg = float(centre_deg), float(blend_deg)
+        below, above = (torch.as_tensor(np.asarray(M), dtype=torch.float32) for M in mirrors)
+        self.register_buffer("mirror_below", below)
+        self.register_buffer("mirror_above", above)
+
+    def _mirror_obs(self, obs, M):  # obs (B, 7), M (B, 2, 2)
+        out = obs.clone()
+        for pair in self.PAIRS:
+            out[:, pair] = torch.einsum("bij,bj->bi", M, obs[:, pair])
+        return out
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        single = obs.dim() == 1
+        o = obs.reshape(1, -1) if single else obs
+        action = self.actor(o)
+        tilt = o[:, 0:2]
+        offset = (torch.rad2deg(torch.atan2(tilt[:, 1], tilt[:, 0])) - self.centre_deg
+                  + 180.0) % 360.0 - 180.0
+        x = torch.clamp(30.0 - offset.abs(), min=0.0) / self.blend_deg
+        w = torch.where(x < 1.0, 0.5 * (1.0 - x) ** 2 * (1.0 + 2.0 * x), torch.zeros_like(x))
+        w = torch.where((tilt != 0).any(dim=1), w, torch.zeros_like(w))
+        if bool((w > 0).any()):
+            M = torch.where((offset >= 0)[:, None, None], self.mirror_above, self.mirror_below)
+            mirrored = torch.einsum("bij,bj->bi", M, self.actor(self._mirror_obs(o, M)))
+            action = (1.0 - w)[:, None] * action + w[:, None] * mirrored
+        return action[0] if single else action
+
+
 def numpy_actor(actor: Actor) -> NumpyActor:
     """A NumPy copy of the actor (to act in another process, see remote_env)."""
     def array(tensor):
@@ -139,7 +182,8 @@ class DDPG:
     """Actor, critic, their targets and optimisers, and the exploration noise."""
 
     def __init__(self, obs_dim: int, act_dim: int, action_low, action_high,
-                 config: DDPGConfig, noise_rng: np.random.Generator | None = None):
+                 config: DDPGConfig, noise_rng: np.random.Generator | None = None,
+                 canonical_frame=None):
         self.config = c = config
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
         self.action_low = np.asarray(action_low, dtype=np.float64).reshape(act_dim)
@@ -168,6 +212,20 @@ class DDPG:
             (list(self.critic_target.parameters()), list(self.critic.parameters())),
         ]
         self._explicit = ExplicitUpdate(self) if c.explicit_backward else None
+        # The actor as it acts: itself, or blended across the wedge's edges
+        # (ddpg.wedge_blend, with the env's canonical frame); the same for
+        # the target.  self.actor stays the network that is saved.
+        self.policy, self.policy_target = self.actor, self.actor_target
+        if c.wedge_blend:
+            f = canonical_frame
+            if f is None or f.blend_deg <= 0.0:
+                raise ValueError("ddpg.wedge_blend needs an environment in a canonical wedge "
+                                 "with a blend (controller.residual_wedge_deg and "
+                                 "residual_wedge_blend_deg > 0)")
+            self.policy = WedgeBlendedActor(self.actor, f.centre_deg, f.blend_deg,
+                                            f.edge_mirrors)
+            self.policy_target = WedgeBlendedActor(self.actor_target, f.centre_deg,
+                                                   f.blend_deg, f.edge_mirrors)
 
     # ---- actions ---------------------------------------------------------
 
@@ -185,7 +243,7 @@ class DDPG:
         """The actor's normalised action (float64), plus noise, clipped: a draw
         of the agent's noise process if ``noise`` is True, or the sample given."""
         obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32))
-        action = self.actor(obs_t).numpy().astype(np.float64)
+        action = self.policy(obs_t).numpy().astype(np.float64)
         if isinstance(noise, (bool, np.bool_)):
             noise = self.noise() if noise else None
         if noise is not None:
@@ -204,7 +262,7 @@ class DDPG:
         if self._explicit is not None:  # the same update, gradients without autograd
             return self._explicit(batch)
         with torch.no_grad():
-            next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs))
+            next_q = self.critic_target(batch.next_obs, self.policy_target(batch.next_obs))
             target_q = batch.rewards + c.gamma * (1.0 - batch.terminated) * next_q
         q = self.critic(batch.obs, batch.actions)
         td_loss = F.mse_loss(q, target_q)
@@ -221,7 +279,7 @@ class DDPG:
         if self.n_updates >= c.critic_burn_in_steps:
             # The critic's weights need no gradient here: freeze them.
             self.critic.requires_grad_(False)
-            loss = -self.critic(batch.obs, self.actor(batch.obs)).mean()
+            loss = -self.critic(batch.obs, self.policy(batch.obs)).mean()
             self.critic.requires_grad_(True)
             self.actor_optimizer.zero_grad(set_to_none=True)
             loss.backward()

@@ -55,6 +55,7 @@ class RandomizedEnv(gym.Env):
         self.observation_space = first.observation_space
         self.eval_reset_options = first.eval_reset_options
         self.augment_batch = first.augment_batch
+        self.canonical_frame = first.canonical_frame
         self.current = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
