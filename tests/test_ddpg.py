@@ -480,5 +480,6 @@ def test_agent_with_wedge_blend_acts_and_learns_through_the_blend():
     before = copy.deepcopy(agent.actor.state_dict())
     agent.update(buf.sample(8))
     assert any(not torch.equal(before[k], v) for k, v in agent.actor.state_dict().items())
-    with pytest.raises(ValueError, match="wedge_blend"):
-        DDPG(7, 2, [-1, -1], [1, 1], config)
+    # Without a wedge (the robot's frame) the diagram applies the plain actor: so does the agent.
+    plain = DDPG(7, 2, [-1, -1], [1, 1], config)
+    assert plain.policy is plain.actor

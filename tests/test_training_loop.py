@@ -296,6 +296,7 @@ def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
         config.train.env_allocator = "tcmalloc"  # where installed (else a warning)
         config.ddpg.fused_adam = True
         config.ddpg.explicit_backward = True
+        config.ddpg.wedge_blend = False  # as paper_fast.yaml: it needs the loop's own env
         return config
 
     affinity = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None

@@ -90,11 +90,12 @@ class DDPGConfig:
     # cheaper on these small networks.
     explicit_backward: bool = False
     # Act, and learn, as the compound controller in the diagram applies the
-    # actor: blended across the canonical wedge's edges
+    # actor: in a canonical wedge, blended across its edges
     # (controller.residual_wedge_blend_deg of the env's config;
-    # ddpg.WedgeBlendedActor).  The gym env itself does not blend (it
-    # cannot: the blend evaluates the actor twice); off, a policy learns
-    # without the blend it is deployed with.  Not in the paper: an extension.
+    # ddpg.WedgeBlendedActor); in the robot's frame or with the blend at 0,
+    # the plain actor.  The gym env itself does not blend (it cannot: the
+    # blend evaluates the actor twice); off, a policy learns without the
+    # blend it is deployed with.  Not in the paper: an extension.
     wedge_blend: bool = False
 
 

@@ -215,13 +215,11 @@ class DDPG:
         # The actor as it acts: itself, or blended across the wedge's edges
         # (ddpg.wedge_blend, with the env's canonical frame); the same for
         # the target.  self.actor stays the network that is saved.
+        # In the robot's frame, or with the blend at 0, the diagram applies the
+        # plain actor, and so does the agent.
         self.policy, self.policy_target = self.actor, self.actor_target
-        if c.wedge_blend:
-            f = canonical_frame
-            if f is None or f.blend_deg <= 0.0:
-                raise ValueError("ddpg.wedge_blend needs an environment in a canonical wedge "
-                                 "with a blend (controller.residual_wedge_deg and "
-                                 "residual_wedge_blend_deg > 0)")
+        f = canonical_frame
+        if c.wedge_blend and f is not None and f.blend_deg > 0.0:
             self.policy = WedgeBlendedActor(self.actor, f.centre_deg, f.blend_deg,
                                             f.edge_mirrors)
             self.policy_target = WedgeBlendedActor(self.actor_target, f.centre_deg,

@@ -159,9 +159,6 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
 
     # 3. Agent and replay buffer (fresh, or as they were), the logs, the clock.
     frame = env_attr(env, "canonical_frame") if d.wedge_blend else None
-    if d.wedge_blend and (frame is None or frame.blend_deg <= 0):
-        raise TrainingError("ddpg.wedge_blend needs an env_config with a canonical wedge and a "
-                            "blend (controller.residual_wedge_deg, residual_wedge_blend_deg > 0)")
     agent = DDPG(obs_dim, act_dim, env.action_space.low, env.action_space.high, d,
                  noise_rng=np.random.default_rng(noise_seed), canonical_frame=frame)
     buffer = ReplayBuffer(d.buffer_size, obs_dim, act_dim, np.random.default_rng(buffer_seed))

@@ -36,6 +36,10 @@ ddpg:
   learning_starts: 1000           # [ours] four episodes in the buffer before updating
   critic_burn_in_steps: 2000      # [ours] the critic learns the LQR's value first, so the
                                   #   first actor gradients are not from a random critic
+  wedge_blend: true               # [ours] act and learn through the blend across the
+                                  #   canonical wedge's edges that the compound controller
+                                  #   applies in the diagram (docs/training.md); no effect in
+                                  #   the robot's frame
 train:
   total_steps: 200000             # [ours] ~800 episodes; --steps overrides
   eval_every: 5000                # [ours]

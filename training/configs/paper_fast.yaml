@@ -44,6 +44,8 @@ ddpg:
                                   #   no autograd graph (the same gradients)
   critic_burn_in_steps: 2000      # [ours] the critic learns the LQR's value first, so the
                                   #   first actor gradients are not from a random critic
+  wedge_blend: false              # [ours] unlike paper.yaml: the blend needs autograd and the
+                                  #   loop's own env (explicit_backward and async_env here)
 train:
   total_steps: 200000             # [ours] ~800 episodes; --steps overrides
   eval_every: 5000                # [ours]
