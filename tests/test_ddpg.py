@@ -426,7 +426,7 @@ def test_wedge_blended_actor_is_the_diagrams_blend():
     torch.manual_seed(3)
     actor = Actor(7, 2, [32, 32], layer_norm=True, final_layer_init=None)
     frame = CanonicalFrame([90.0, 210.0, 330.0], 120.0, blend_deg=5.0)
-    blended = WedgeBlendedActor(actor, frame.centre_deg, frame.blend_deg, frame.edge_mirrors)
+    blended = WedgeBlendedActor(actor, frame)
 
     def raw(physical_obs):  # the actor on a physical observation, in the wedge
         obs = torch.as_tensor(np.asarray(physical_obs) / OBSERVATION_SCALE, dtype=torch.float32)

@@ -157,20 +157,29 @@ class CanonicalFrame:
         """An action given in the canonical frame, moved back to the robot's."""
         return G.T @ np.asarray(action, dtype=float)
 
+    def edge_weights(self, canonical_tilts) -> tuple[np.ndarray, np.ndarray]:
+        """(w, above) for tilts in the wedge (N x 2, any common scale): the
+        weight of the mirrored action, 1/2 on the edge, (1 - x)^2 (1 + 2x) / 2
+        at x = distance / ``blend_deg`` inside, 0 from there on (and for a
+        zero tilt); whether the nearer edge is the one above the centre
+        (``edge_mirrors``)."""
+        t = np.asarray(canonical_tilts, dtype=float).reshape(-1, 2)
+        offset = (np.degrees(np.arctan2(t[:, 1], t[:, 0])) - self.centre_deg + 180.0) \
+            % 360.0 - 180.0
+        if self.blend_deg <= 0.0:
+            return np.zeros(len(t)), offset >= 0
+        x = np.maximum(30.0 - np.abs(offset), 0.0) / self.blend_deg
+        w = np.where(x < 1.0, 0.5 * (1.0 - x) ** 2 * (1.0 + 2.0 * x), 0.0)
+        return np.where(np.any(t != 0, axis=1), w, 0.0), offset >= 0
+
     def edge_blend(self, canonical_observation) -> tuple[float, np.ndarray | None]:
         """(w, M) for an observation in the wedge: the weight of the mirrored
-        action, 1/2 on the edge, (1 - x)^2 (1 + 2x) / 2 at x = distance /
-        ``blend_deg`` inside, 0 from there on; M, the mirror of the nearer
-        edge (None when w is 0)."""
-        tilt = np.asarray(canonical_observation[0:2], dtype=float)
-        if self.blend_deg <= 0.0 or not np.any(tilt):
+        action (``edge_weights``) and M, the mirror of the nearer edge (None
+        when w is 0)."""
+        w, above = self.edge_weights(np.asarray(canonical_observation)[0:2])
+        if w[0] <= 0.0:
             return 0.0, None
-        offset = (math.degrees(math.atan2(tilt[1], tilt[0])) - self.centre_deg + 180.0) \
-            % 360.0 - 180.0
-        x = max(30.0 - abs(offset), 0.0) / self.blend_deg
-        if x >= 1.0:
-            return 0.0, None
-        return 0.5 * (1.0 - x) ** 2 * (1.0 + 2.0 * x), self._edge_mirrors[1 if offset >= 0 else -1]
+        return float(w[0]), self._edge_mirrors[1 if above[0] else -1]
 
     def act(self, actor, observation) -> np.ndarray:
         """The residual in the robot's frame for a robot-frame observation:

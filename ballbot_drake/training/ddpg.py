@@ -116,20 +116,21 @@ class Critic(nn.Module):
 class WedgeBlendedActor(nn.Module):
     """The actor as the compound controller applies it in a canonical wedge
     (``control.symmetry.CanonicalFrame.act``), for ``ddpg.wedge_blend``:
-    within ``blend_deg`` of the wedge's edge the action is blended with the
-    mirror image of the action at the mirrored observation, weight
-    (1 - x)^2 (1 + 2x) / 2 at x = distance / ``blend_deg``.  Observations
-    are the env's normalised ones; the tilt, tilt-rate and ball-velocity
-    pairs share a scale each, so the mirrors act on them as on physical
-    vectors.  Gradients flow through both evaluations of the actor."""
+    within the frame's ``blend_deg`` of the wedge's edge the action is
+    blended with the mirror image of the action at the mirrored observation,
+    by the frame's own weights (``CanonicalFrame.edge_weights``; they depend
+    on the observation only).  Observations are the env's normalised ones;
+    the tilt, tilt-rate and ball-velocity pairs share a scale each, so the
+    mirrors act on them as on physical vectors.  Gradients flow through both
+    evaluations of the actor."""
 
     PAIRS = (slice(0, 2), slice(2, 4), slice(5, 7))  # horizontal vectors
 
-    def __init__(self, actor: Actor, centre_deg: float, blend_deg: float, mirrors):
+    def __init__(self, actor: Actor, frame):
         super().__init__()
-        self.actor = actor
-        self.centre_deg, self.blend_deg = float(centre_deg), float(blend_deg)
-        below, above = (torch.as_tensor(np.asarray(M), dtype=torch.float32) for M in mirrors)
+        self.actor, self.frame = actor, frame
+        below, above = (torch.as_tensor(np.asarray(M), dtype=torch.float32)
+                        for M in frame.edge_mirrors)
         self.register_buffer("mirror_below", below)
         self.register_buffer("mirror_above", above)
 
@@ -143,14 +144,11 @@ class WedgeBlendedActor(nn.Module):
         single = obs.dim() == 1
         o = obs.reshape(1, -1) if single else obs
         action = self.actor(o)
-        tilt = o[:, 0:2]
-        offset = (torch.rad2deg(torch.atan2(tilt[:, 1], tilt[:, 0])) - self.centre_deg
-                  + 180.0) % 360.0 - 180.0
-        x = torch.clamp(30.0 - offset.abs(), min=0.0) / self.blend_deg
-        w = torch.where(x < 1.0, 0.5 * (1.0 - x) ** 2 * (1.0 + 2.0 * x), torch.zeros_like(x))
-        w = torch.where((tilt != 0).any(dim=1), w, torch.zeros_like(w))
-        if bool((w > 0).any()):
-            M = torch.where((offset >= 0)[:, None, None], self.mirror_above, self.mirror_below)
+        w, above = self.frame.edge_weights(o[:, 0:2].detach().numpy())
+        if np.any(w > 0.0):
+            w = torch.as_tensor(w, dtype=o.dtype)
+            M = torch.where(torch.as_tensor(above)[:, None, None], self.mirror_above,
+                            self.mirror_below)
             mirrored = torch.einsum("bij,bj->bi", M, self.actor(self._mirror_obs(o, M)))
             action = (1.0 - w)[:, None] * action + w[:, None] * mirrored
         return action[0] if single else action
@@ -212,18 +210,15 @@ class DDPG:
             (list(self.critic_target.parameters()), list(self.critic.parameters())),
         ]
         self._explicit = ExplicitUpdate(self) if c.explicit_backward else None
-        # The actor as it acts: itself, or blended across the wedge's edges
-        # (ddpg.wedge_blend, with the env's canonical frame); the same for
-        # the target.  self.actor stays the network that is saved.
-        # In the robot's frame, or with the blend at 0, the diagram applies the
-        # plain actor, and so does the agent.
+        # The actor as the diagram applies it: blended across the wedge's
+        # edges (ddpg.wedge_blend, with the env's canonical frame), or itself
+        # (in the robot's frame, with the blend at 0, or the option off); the
+        # same for the target.  self.actor stays the network that is saved.
         self.policy, self.policy_target = self.actor, self.actor_target
         f = canonical_frame
         if c.wedge_blend and f is not None and f.blend_deg > 0.0:
-            self.policy = WedgeBlendedActor(self.actor, f.centre_deg, f.blend_deg,
-                                            f.edge_mirrors)
-            self.policy_target = WedgeBlendedActor(self.actor_target, f.centre_deg,
-                                                   f.blend_deg, f.edge_mirrors)
+            self.policy = WedgeBlendedActor(self.actor, f)
+            self.policy_target = WedgeBlendedActor(self.actor_target, f)
 
     # ---- actions ---------------------------------------------------------
 
