@@ -12,6 +12,10 @@ and plots), best and median of the repeats, on one core.  Run it as
 (``LD_PRELOAD=libtcmalloc_minimal.so.4 python benchmarks/sim_speed.py``),
 or without to see the system's malloc; it prints which.  Target (issue):
 6x real time at the default, moonshot 10x.
+
+``--alternatives`` adds, in the same run, the default with one of its
+fidelity choices undone at a time (through ``EpisodeRunner``): what each
+costs, and what a faster default would give up (docs/time_step.md#speed).
 """
 
 import argparse
@@ -72,7 +76,11 @@ def main():
     parser.add_argument("--alpha", type=float, default=210.0)
     parser.add_argument("--beta", type=float, default=7.5)
     parser.add_argument("--duration", type=float, default=5.0)
+    parser.add_argument("--alternatives", action="store_true",
+                        help="also time the default with one fidelity choice undone at a time")
     args = parser.parse_args()
+    if args.repeats < 1 or args.duration <= 0:
+        parser.error("--repeats must be at least 1 and --duration positive")
     print(f"LQR recovery from alpha {args.alpha:g} deg, beta {args.beta:g} deg, "
           f"{args.duration:g} s simulated, {args.repeats} repeats, one core")
     print(f"{'time step':>10} {'what':>14} {'RTF best':>9} {'RTF median':>11} "
@@ -95,6 +103,37 @@ def main():
             print(f"{h * 1000:>8g}ms {what:>14} {args.duration / best:>9.1f} "
                   f"{args.duration / median:>11.1f} {best / (args.duration / h) * 1e3:>8.3f} "
                   f"{final:>10.2f}d")
+
+    if args.alternatives:
+        print("the default with one choice undone (EpisodeRunner); what it gives up")
+        for what, change, loses in ALTERNATIVES:
+            config = load_config()
+            change(config)
+            walls, final = time_runner(config, args.alpha, args.beta, args.duration,
+                                       args.repeats)
+            best, median = min(walls), statistics.median(walls)
+            h = config.contact.time_step
+            print(f"{h * 1000:>8g}ms {what:>14} {args.duration / best:>9.1f} "
+                  f"{args.duration / median:>11.1f} {best / (args.duration / h) * 1e3:>8.3f} "
+                  f"{final:>10.2f}d  ({loses})")
+
+
+def _set(section, **values):
+    def change(config):
+        for key, value in values.items():
+            setattr(getattr(config, section), key, value)
+    return change
+
+
+# (label, change to the default, what the change gives up: docs/time_step.md)
+ALTERNATIVES = (
+    ("mesh 0.04 m", _set("contact", ball_resolution_hint=0.04),
+     "three-fold symmetry between the wheels: edges 11 / 13 deg"),
+    ("point contact", _set("contact", ball_floor_contact="point"),
+     "hydroelastic ball-floor contact; edges 1 deg lower"),
+    ("5 ms step", _set("contact", time_step=0.005),
+     "the edge to 0.5 deg in 3 of 5 directions; twice the error in the motion"),
+)
 
 
 if __name__ == "__main__":

@@ -61,6 +61,26 @@ def env_rate(steps: int, sigma: float = 0.0) -> float:
     return n / (time.perf_counter() - start)
 
 
+def ours_config(steps: int, learning_starts: int, fast: bool = False):
+    """paper.yaml as timed here: SB3's network layout, no blend (SB3's DDPG
+    has none, and the speed options refuse it), and with ``fast`` the
+    speed options of paper_fast.yaml."""
+    from pathlib import Path
+
+    overrides = {
+        "env_id": ENV, "env_config": str(Path(__file__).with_name("bench_env.yaml")),
+        "ddpg.layer_norm": False, "ddpg.critic_action_layer": 0, "ddpg.wedge_blend": False,
+        "ddpg.learning_starts": learning_starts, "ddpg.warmup_steps": learning_starts,
+        "ddpg.critic_burn_in_steps": 0, "train.total_steps": learning_starts + steps,
+        "train.eval_every": 500, "train.checkpoint_every": 10**9, "train.seed": 0,
+        "ddpg.fused_adam": fast, "ddpg.explicit_backward": fast,
+        "train.async_env": fast, "train.pin_cpus": fast,
+        "train.env_allocator": "tcmalloc" if fast else "system",
+    }
+    return load_training_config(Path(__file__).parents[1] / "training/configs/paper.yaml",
+                                overrides)
+
+
 def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
     """Steps/s after learning starts, from the loop's own clock (which leaves
     out evaluations, every 500 steps on one tilt, and the logging at episode
@@ -69,18 +89,7 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
     import json
     from pathlib import Path
 
-    overrides = {
-        "env_id": ENV, "env_config": str(Path(__file__).with_name("bench_env.yaml")),
-        "ddpg.layer_norm": False, "ddpg.critic_action_layer": 0,
-        "ddpg.learning_starts": learning_starts, "ddpg.warmup_steps": learning_starts,
-        "ddpg.critic_burn_in_steps": 0, "train.total_steps": learning_starts + steps,
-        "train.eval_every": 500, "train.checkpoint_every": 10**9, "train.seed": 0,
-        "ddpg.fused_adam": fast, "ddpg.explicit_backward": fast,
-        "train.async_env": fast, "train.pin_cpus": fast,
-        "train.env_allocator": "tcmalloc" if fast else "system",
-    }
-    config = load_training_config(Path(__file__).parents[1] / "training/configs/paper.yaml",
-                                  overrides)
+    config = ours_config(steps, learning_starts, fast)
     with tempfile.TemporaryDirectory() as run_dir:
         train(config, run_dir, progress=False)
         with open(Path(run_dir) / "progress.csv") as f:

@@ -31,10 +31,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def rate(learning_starts: int, steps: int, workers: int, updates: float) -> float:
-    """Steps/s after learning starts; ``workers`` 0 is the single-env loop."""
+def workers_config(learning_starts: int, steps: int, workers: int, updates: float):
+    """paper_fast.yaml with ``workers`` env workers (0: one env, async_env)."""
     from ballbot_drake.training.config import load_training_config
-    from ballbot_drake.training.loop import train
 
     overrides = {
         "env_config": str(Path(__file__).with_name("bench_env.yaml")),
@@ -44,7 +43,14 @@ def rate(learning_starts: int, steps: int, workers: int, updates: float) -> floa
         "train.async_env": workers == 0, "train.env_workers": workers,
         "ddpg.gradient_steps_per_env_step": updates,
     }
-    config = load_training_config(ROOT / "training/configs/paper_fast.yaml", overrides)
+    return load_training_config(ROOT / "training/configs/paper_fast.yaml", overrides)
+
+
+def rate(learning_starts: int, steps: int, workers: int, updates: float) -> float:
+    """Steps/s after learning starts; ``workers`` 0 is the single-env loop."""
+    from ballbot_drake.training.loop import train
+
+    config = workers_config(learning_starts, steps, workers, updates)
     with tempfile.TemporaryDirectory() as run_dir:
         train(config, run_dir, progress=False)
         with open(Path(run_dir) / "progress.csv") as f:
