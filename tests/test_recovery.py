@@ -173,3 +173,27 @@ def test_fall_detector_gives_the_numpy_formulas_answers_at_their_edges():
     answers = [detect(x) for x in cases]
     assert answers == [reference(x) for x in cases]
     assert {"tilt", "ball_out", None} <= set(answers)  # every branch was taken
+
+
+def test_coordinated_drives_keep_the_torque_direction_and_the_edge_between_wheels(runner):
+    """Between a wheel and the direction away from the next (alpha 120), two
+    motors saturate together.  Clipped each on its own (the default) the
+    torque turns out of the tilt's plane and the LQR falls from 11 deg;
+    scaled together (examples/coordinated_drives.yaml) it recovers, with
+    never two motors at the current limit at once.  Toward a wheel (alpha
+    90) the two saturated motors are symmetric and both ways agree."""
+    from ballbot_drake.params import load_config
+    from ballbot_drake.paths import REPO_ROOT
+    from ballbot_drake.recovery import EpisodeRunner
+
+    coordinated = load_config(REPO_ROOT / "examples" / "coordinated_drives.yaml")
+    assert coordinated.motor.saturation == "common_scale"
+    per_motor = runner("lqr")
+    assert not per_motor.run(120.0, 11.0, 5.0).recovered
+    scaled = EpisodeRunner(coordinated, "lqr")
+    result = scaled.run(120.0, 11.0, 5.0)
+    assert result.recovered
+    torque = np.abs(scaled.trajectory().motor_torque)
+    at_limit = torque > 0.98 * coordinated.motor.current_torque_limit
+    assert at_limit.any() and not (at_limit.sum(axis=0) >= 2).any()
+    assert scaled.run(90.0, 13.0, 5.0).recovered == per_motor.run(90.0, 13.0, 5.0).recovered
