@@ -367,10 +367,11 @@ def symmetric_alpha(config: Config, alpha_deg: float) -> float:
 
 
 def replay_check(config: Config, row: dict, settings: BoundSettings = BoundSettings(),
-                 margin_deg: float = 1.0) -> dict:
+                 margin_deg: float = 1.0, yaw: bool = False) -> dict:
     """The optimised trajectory from the bound minus ``margin_deg`` (solved
     from the bound's own trajectory, ``row["trajectory"]``), replayed in the
-    3-D simulation (``replay``): did it recover?"""
+    3-D simulation (``replay``, with the plan's yaw torque if ``yaw``): did
+    it recover?"""
     beta = row["beta_bound_deg"] - margin_deg
     if beta <= 0:
         return {"replay_beta_deg": beta, "replay_recovered": None}
@@ -378,18 +379,21 @@ def replay_check(config: Config, row: dict, settings: BoundSettings = BoundSetti
     if not traj.feasible:
         return {"replay_beta_deg": beta, "replay_recovered": None,
                 "replay_note": f"no trajectory at {beta:.2f} deg ({traj.status})"}
-    episode = replay(config, row["alpha_deg"], traj)
+    episode = replay(config, row["alpha_deg"], traj, yaw=yaw)
     return {"replay_beta_deg": beta, "replay_recovered": episode.recovered,
             "replay_fall_reason": episode.fall_reason,
-            "replay_max_tilt_deg": episode.max_tilt_deg}
+            "replay_max_tilt_deg": episode.max_tilt_deg, "replay_yaw": yaw,
+            "replay_yaw_torque_max": float(np.max(np.abs(traj.yaw_torque)))}
 
 
 def bound_directions(config: Config, alpha_step: float,
                      settings: BoundSettings = BoundSettings(), high_deg: float = 30.0,
-                     progress: bool = True, check_replay: bool = False) -> list[dict]:
+                     progress: bool = True, check_replay: bool = False,
+                     replay_yaw: bool = False) -> list[dict]:
     """``beta_bound`` for alpha = 0, step, ... < 360, each symmetric
     direction solved once (``symmetric_alpha``); with ``check_replay``, each
-    also replayed 1 deg below its bound (``replay_check``)."""
+    also replayed 1 deg below its bound (``replay_check``, with the plan's
+    yaw torque if ``replay_yaw``)."""
     alphas = [k * alpha_step for k in range(int(round(360.0 / alpha_step)))]
     solved: dict[float, dict] = {}
     todo = sorted({round(symmetric_alpha(config, a), 9) for a in alphas})
@@ -401,7 +405,7 @@ def bound_directions(config: Config, alpha_step: float,
     for a in todo:
         row = beta_bound(config, a, settings, high_deg=high_deg)
         if check_replay:
-            row |= replay_check(config, row, settings)
+            row |= replay_check(config, row, settings, yaw=replay_yaw)
         row.pop("trajectory")
         solved[a] = row
         if bar is not None:
@@ -426,11 +430,19 @@ class TrajectoryTracker:
     (cos alpha, sin alpha times it); the torque becomes the speed target
     the drives' loop turns into it, u_ff = omega_v - tau / ((R/r_w) k_v);
     the LQR acts on the error.  After the trajectory: its end, at rest.
+
+    With ``yaw``, also the plan's torque about the body's axis (which the
+    bound may use to share the traction among the wheels): a second input,
+    "motor_speed" (3), and a yaw target above the measured yaw speed by what
+    the drives' loop turns into that torque.  Without it the yaw target is
+    zero (the drives hold the ball from spinning about the body's axis).
     """
 
-    def __new__(cls, config: Config, alpha_deg: float, result: "BoundResult"):
+    def __new__(cls, config: Config, alpha_deg: float, result: "BoundResult",
+                yaw: bool = False):
         from pydrake.systems.framework import LeafSystem
 
+        from .control.kinematics import virtual_from_motor
         from .control.lqr import design_lqr
 
         design = design_lqr(config)
@@ -440,11 +452,20 @@ class TrajectoryTracker:
         a = math.radians(alpha_deg)
         ca, sa = math.cos(a), math.sin(a)
         times, states, torques = result.time, result.state, result.torque
+        if yaw and result.yaw_torque is None:
+            raise ValueError("the trajectory has no yaw torque to replay")
+        J_inv = virtual_from_motor(config.robot)
+        # Motor torques for a unit torque about the body's axis (WheelLoads:
+        # torque_i = r_w F_i), and the virtual-wheel speed offset the
+        # drives' proportional loop turns into them.
+        motor_per_yaw = config.robot.wheel_radius * WheelLoads(config, alpha_deg).F_per_yaw
+        dv_per_yaw = J_inv @ motor_per_yaw / config.motor.speed_gain
 
         class Tracker(LeafSystem):
             def __init__(self):
                 super().__init__()
                 self._x = self.DeclareVectorInputPort("planar_state", 8)
+                self._w = self.DeclareVectorInputPort("motor_speed", 3) if yaw else None
                 self._held = self.DeclareDiscreteState(3)
                 self.DeclarePeriodicUnrestrictedUpdateEvent(config.controller.period, 0.0,
                                                             self._update)
@@ -452,32 +473,42 @@ class TrajectoryTracker:
 
             def _update(self, context, state):
                 t = context.get_time()
+                u_z = 0.0
                 if t >= times[-1]:
                     ref, tau = states[:, -1].copy(), 0.0
                     ref[2:] = 0.0
                 else:
                     ref = np.array([np.interp(t, times, states[i]) for i in range(4)])
                     tau = float(np.interp(t, times, torques))
+                    if yaw:
+                        v = J_inv @ self._w.Eval(context)
+                        u_z = v[2] + dv_per_yaw[2] * float(np.interp(t, times,
+                                                                     result.yaw_torque))
                 u_ff = -ratio * ref[3] - tau / (ratio * k_v)
                 x = self._x.Eval(context)
                 u_s = ca * u_ff - K @ (x[0:4] - ca * ref)
                 u_c = sa * u_ff - K @ (x[4:8] - sa * ref)
-                state.get_mutable_discrete_state(self._held).set_value([u_s, u_c, 0.0])
+                state.get_mutable_discrete_state(self._held).set_value([u_s, u_c, u_z])
 
         return Tracker()
 
 
 def replay(config: Config, alpha_deg: float, result: "BoundResult", beta_deg=None,
-           duration_s: float = 5.0):
+           duration_s: float = 5.0, yaw: bool = False):
     """The trajectory ``result`` as feed-forward with LQR tracking in the 3-D
     simulation, from beta_deg (default: the trajectory's own); an
-    EpisodeResult."""
+    EpisodeResult.  ``yaw``: with the plan's torque about the body's axis
+    (``TrajectoryTracker``)."""
     from .recovery import EpisodeRunner
 
     def attach(builder, handles):
-        tracker = builder.AddNamedSystem("tracker", TrajectoryTracker(config, alpha_deg, result))
+        tracker = builder.AddNamedSystem("tracker", TrajectoryTracker(config, alpha_deg, result,
+                                                                      yaw=yaw))
         builder.Connect(handles.estimator.GetOutputPort("planar_state"),
-                        tracker.get_input_port(0))
+                        tracker.GetInputPort("planar_state"))
+        if yaw:
+            builder.Connect(handles.motor_speed.get_output_port(),
+                            tracker.GetInputPort("motor_speed"))
         builder.Connect(tracker.get_output_port(0), handles.residual_input)
 
     runner = EpisodeRunner(config, "external", attach=attach)

@@ -89,9 +89,37 @@ def test_bound_cli_json_line():
     (("--alpha-step", "7", "--out", "x"), "divide 360"),
     (("--alpha-step", "30"), "--out"),
     (("--alpha", "0", "--alpha-step", "30"), "not allowed"),
+    (("--alpha", "0", "--replay-yaw"), "--replay-yaw goes with --replay"),
 ])
 def test_bound_bad_settings_exit_2_one_line(args, says):
     proc = _bound_cli(*args)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and says in lines[0], proc.stderr
+
+
+def test_replay_with_yaw_gives_the_plans_torque_about_the_body_axis(config):
+    """A plan that stays upright and asks for 0.5 N m about the body's axis:
+    replayed with ``yaw`` the three drives give the motor torques the bound's
+    wheel loads assign to it (within the speed loop's lag), and the ball
+    turns against the body the right way; without it, none."""
+    from ballbot_drake.bound import BoundResult, replay
+    from ballbot_drake.control.kinematics import virtual_from_motor
+
+    t = np.linspace(0.0, 1.0, 11)
+    plan = BoundResult(90.0, 0.0, True, "test", "test", 0.0, time=t, state=np.zeros((4, 11)),
+                       torque=np.zeros(11), yaw_torque=np.full(11, 0.5))
+    expected = 0.5 * config.robot.wheel_radius * WheelLoads(config, 90.0).F_per_yaw
+    for yaw in (False, True):
+        episode = replay(config, 90.0, plan, beta_deg=0.0, duration_s=0.8, yaw=yaw)
+        assert episode.recovered
+        traj = episode.trajectory
+        mid = np.searchsorted(traj.time, 0.5)
+        torque = traj.motor_torque[:, mid]
+        spin = (virtual_from_motor(config.robot) @ traj.motor_speed)[2, mid]
+        if yaw:
+            np.testing.assert_allclose(torque, expected, rtol=0.15)
+            assert np.sign(spin) == np.sign(0.5) and abs(spin) > 1.0
+        else:
+            np.testing.assert_allclose(torque, 0.0, atol=1e-3)
+            assert abs(spin) < 1e-3

@@ -42,6 +42,10 @@ def add_bound_parser(subparsers) -> None:
                    help="also replay the optimised trajectory from 1 deg below the bound in "
                         "the 3-D simulation (feed-forward with LQR tracking) and say whether "
                         "it recovers")
+    p.add_argument("--replay-yaw", action="store_true",
+                   help="with --replay: feed forward the plan's torque about the body's axis "
+                        "as well (the bound may share the traction among the wheels with it; "
+                        "without, the drives hold the ball from spinning about that axis)")
     p.add_argument("--json", action="store_true",
                    help="print one line of JSON (with --alpha) or the rows (--alpha-step)")
     add_config_option(p)
@@ -61,6 +65,8 @@ def _settings(args):
 def run_bound(args) -> int:
     from ..bound import beta_bound, bound_directions, replay_check
 
+    if args.replay_yaw and not args.replay:
+        raise UserError("--replay-yaw goes with --replay")
     config = config_from(args)
     settings = _settings(args)
     if args.alpha is not None:
@@ -69,7 +75,7 @@ def run_bound(args) -> int:
                             "--alpha-step")
         row = beta_bound(config, args.alpha, settings, high_deg=args.beta_max)
         if args.replay:
-            row |= replay_check(config, row, settings)
+            row |= replay_check(config, row, settings, yaw=args.replay_yaw)
         row.pop("trajectory")
         if args.out is not None:
             args.out.mkdir(parents=True, exist_ok=True)
@@ -99,7 +105,8 @@ def run_bound(args) -> int:
             raise UserError(f"not a recovery-map folder (no cells.json): {folder}")
         maps.append(load_map(folder))
     rows = bound_directions(config, args.alpha_step, settings, high_deg=args.beta_max,
-                            progress=not args.json, check_replay=args.replay)
+                            progress=not args.json, check_replay=args.replay,
+                            replay_yaw=args.replay_yaw)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bound.json").write_text(json.dumps(rows, indent=2) + "\n")
     lines = ["alpha_deg,beta_bound_deg,beta_infeasible_deg,solved_at_alpha_deg"]
@@ -121,5 +128,6 @@ def run_bound(args) -> int:
 def _replay_text(row: dict) -> str:
     outcome = {True: "recovers", False: f"falls ({row.get('replay_fall_reason')})",
                None: row.get("replay_note", "not replayed")}[row["replay_recovered"]]
+    yaw = " and its yaw torque" if row.get("replay_yaw") else ""
     return (f"the trajectory from {row['replay_beta_deg']:.2f} deg, replayed in 3-D with LQR "
-            f"tracking: {outcome}")
+            f"tracking{yaw}: {outcome}")
