@@ -18,6 +18,7 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_load
 
 from ..params import ConfigError
+from .common import workers_arg
 
 # ``train`` without --config (and without --resume): the configuration for its
 # environment, in training/configs/ (found as ballbot_drake/paths.py says);
@@ -69,7 +70,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override any config field, e.g. --set ddpg.learning_starts=100 "
                         "(repeatable; VALUE is YAML)")
-    p.add_argument("--workers", type=int, metavar="N",
+    p.add_argument("--workers", type=workers_arg, metavar="N",
                    help="train on N environment workers sharing one replay buffer "
                         "(train.env_workers; sets train.async_env false); see docs/training.md")
     p.add_argument("--backend", choices=("process", "ray"),
