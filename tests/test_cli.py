@@ -63,7 +63,6 @@ def exit_code(args) -> int:
      "not found"),
     (["recovery-map", "--out", "x", "--policy", "x.pt"], "only used with --controller compound"),
     (["recovery-map", "--out", "x", "--workers", "0"], "workers"),
-    (["train", "--out", "x", "--workers", "0"], "workers must be at least 1"),
     (["recovery-map", "--out", "x", "--backend", "ray", "--ray-address", "127.0.0.1:1"],
      "cannot reach"),
     (["recovery-map", "--out", "x", "--ray-address", "127.0.0.1:1"], "--backend ray"),

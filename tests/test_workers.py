@@ -125,8 +125,8 @@ def test_impossible_worker_settings_are_refused(changes, message):
 
 def test_cli_refuses_bad_workers_with_one_line(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "ballbot_drake", "train", "--env",
-                           "Pendulum-v1", "--workers", "-2", "--out", str(tmp_path / "x")],
+                           "Pendulum-v1", "--workers", "0", "--out", str(tmp_path / "x")],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     lines = [line for line in proc.stderr.splitlines() if "note:" not in line]
-    assert len(lines) == 1 and "train.env_workers" in lines[0]
+    assert len(lines) == 1 and "--workers" in lines[0] and "at least 1" in lines[0]
