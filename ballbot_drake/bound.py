@@ -454,12 +454,13 @@ class TrajectoryTracker:
         times, states, torques = result.time, result.state, result.torque
         if yaw and result.yaw_torque is None:
             raise ValueError("the trajectory has no yaw torque to replay")
-        J_inv = virtual_from_motor(config.robot)
-        # Motor torques for a unit torque about the body's axis (WheelLoads:
-        # torque_i = r_w F_i), and the virtual-wheel speed offset the
-        # drives' proportional loop turns into them.
+        # The virtual wheel about the body's axis (its row of the motor-to-
+        # virtual map); the motor torques for a unit torque about that axis
+        # (WheelLoads: torque_i = r_w F_i), and the offset of its speed target
+        # that the drives' proportional loop turns into them.
+        spin_row = virtual_from_motor(config.robot)[2]
         motor_per_yaw = config.robot.wheel_radius * WheelLoads(config, alpha_deg).F_per_yaw
-        dv_per_yaw = J_inv @ motor_per_yaw / config.motor.speed_gain
+        spin_per_yaw = float(spin_row @ motor_per_yaw) / config.motor.speed_gain
 
         class Tracker(LeafSystem):
             def __init__(self):
@@ -481,9 +482,8 @@ class TrajectoryTracker:
                     ref = np.array([np.interp(t, times, states[i]) for i in range(4)])
                     tau = float(np.interp(t, times, torques))
                     if yaw:
-                        v = J_inv @ self._w.Eval(context)
-                        u_z = v[2] + dv_per_yaw[2] * float(np.interp(t, times,
-                                                                     result.yaw_torque))
+                        u_z = (float(spin_row @ self._w.Eval(context)) + spin_per_yaw
+                               * float(np.interp(t, times, result.yaw_torque)))
                 u_ff = -ratio * ref[3] - tau / (ratio * k_v)
                 x = self._x.Eval(context)
                 u_s = ca * u_ff - K @ (x[0:4] - ca * ref)

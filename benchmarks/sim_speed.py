@@ -99,10 +99,7 @@ def main():
         print(name)
         for what, fn in (("build_diagram", time_bare), ("EpisodeRunner", time_runner)):
             walls, final = fn(config, args.alpha, args.beta, args.duration, args.repeats)
-            best, median = min(walls), statistics.median(walls)
-            print(f"{h * 1000:>8g}ms {what:>14} {args.duration / best:>9.1f} "
-                  f"{args.duration / median:>11.1f} {best / (args.duration / h) * 1e3:>8.3f} "
-                  f"{final:>10.2f}d")
+            print(_row(h, what, walls, final, args.duration))
 
     if args.alternatives:
         print("the default with one choice undone (EpisodeRunner); what it gives up")
@@ -111,11 +108,16 @@ def main():
             change(config)
             walls, final = time_runner(config, args.alpha, args.beta, args.duration,
                                        args.repeats)
-            best, median = min(walls), statistics.median(walls)
-            h = config.contact.time_step
-            print(f"{h * 1000:>8g}ms {what:>14} {args.duration / best:>9.1f} "
-                  f"{args.duration / median:>11.1f} {best / (args.duration / h) * 1e3:>8.3f} "
-                  f"{final:>10.2f}d  ({loses})")
+            print(_row(config.contact.time_step, what, walls, final, args.duration)
+                  + f"  ({loses})")
+
+
+def _row(h, what, walls, final, duration):
+    """One line of the table: real-time factors (best, median), ms a plant
+    step (best), the final inclination."""
+    best, median = min(walls), statistics.median(walls)
+    return (f"{h * 1000:>8g}ms {what:>14} {duration / best:>9.1f} {duration / median:>11.1f} "
+            f"{best / (duration / h) * 1e3:>8.3f} {final:>10.2f}d")
 
 
 def _set(section, **values):
