@@ -44,14 +44,17 @@ nav:
   - API reference:
       - ballbot_drake.params: api/params.md
       - ballbot_drake.diagram: api/diagram.md
+      - ballbot_drake.controllers: api/controllers.md
       - ballbot_drake.control: api/control.md
+      - ballbot_drake.robot: api/robot.md
       - ballbot_drake.recovery: api/recovery.md
-      - ballbot_drake.sweep: api/sweep.md
+      - ballbot_drake.maps: api/maps.md
+      - ballbot_drake.cells: api/cells.md
       - ballbot_drake.bound: api/bound.md
       - ballbot_drake.robustness: api/robustness.md
       - ballbot_drake.policy: api/policy.md
       - ballbot_drake.gym_env: api/gym_env.md
-      - ballbot_drake.training.ddpg: api/ddpg.md
+      - ballbot_drake.training (algorithms): api/ddpg.md
       - ballbot_drake.training.loop: api/loop.md
 
 markdown_extensions:

@@ -45,9 +45,14 @@ from pydrake.math import cos, sin
 from pydrake.planning import DirectCollocation
 from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 from pydrake.trajectories import PiecewisePolynomial
+from tqdm import tqdm
 
+from .control.kinematics import virtual_from_motor
+from .control.lqr import design_lqr
+from .controllers.tracker import Tracker
 from .params import Config
 from .planar import PlanarBallbot_, accelerations, planar_params
+from .recovery import EpisodeRunner
 from .sdf import wheel_geometry
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
@@ -199,8 +204,6 @@ class BoundResult:
 def lqr_guess(config: Config, p, x0: np.ndarray, duration: float, dt: float = 0.002):
     """The planar model under the LQR (through the speed loop, unclipped):
     a smooth first guess that ends near upright."""
-    from .control.lqr import design_lqr
-
     design = design_lqr(config)
     K = design.K.ravel()
     ratio = config.robot.ball_radius / config.robot.wheel_radius
@@ -399,8 +402,6 @@ def bound_directions(config: Config, alpha_step: float,
     todo = sorted({round(symmetric_alpha(config, a), 9) for a in alphas})
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=len(todo), desc="bound directions", unit="dir")
     for a in todo:
         row = beta_bound(config, a, settings, high_deg=high_deg)
@@ -421,96 +422,23 @@ def bound_directions(config: Config, alpha_step: float,
 
 # --- the bound's trajectory in the 3-D simulation ---------------------------------
 
-class TrajectoryTracker:
-    """Feed-forward of an optimised planar trajectory, with LQR tracking.
-
-    A discrete system at the balance period: input "planar_state" (8),
-    output "virtual_wheel_target" (3).  The reference (state and torque of
-    the plane of alpha) becomes the sagittal and coronal references
-    (cos alpha, sin alpha times it); the torque becomes the speed target
-    the drives' loop turns into it, u_ff = omega_v - tau / ((R/r_w) k_v);
-    the LQR acts on the error.  After the trajectory: its end, at rest.
-
-    With ``yaw``, also the plan's torque about the body's axis (which the
-    bound may use to share the traction among the wheels): a second input,
-    "motor_speed" (3), and a yaw target above the measured yaw speed by what
-    the drives' loop turns into that torque.  Without it the yaw target is
-    zero (the drives hold the ball from spinning about the body's axis).
-    """
-
-    def __new__(cls, config: Config, alpha_deg: float, result: "BoundResult",
-                yaw: bool = False):
-        from pydrake.systems.framework import LeafSystem
-
-        from .control.kinematics import virtual_from_motor
-        from .control.lqr import design_lqr
-
-        design = design_lqr(config)
-        K = design.K.ravel()
-        ratio = config.robot.ball_radius / config.robot.wheel_radius
-        k_v = design.k_v
-        a = math.radians(alpha_deg)
-        ca, sa = math.cos(a), math.sin(a)
-        times, states, torques = result.time, result.state, result.torque
-        if yaw and result.yaw_torque is None:
-            raise ValueError("the trajectory has no yaw torque to replay")
-        # The virtual wheel about the body's axis (its row of the motor-to-
-        # virtual map); the motor torques for a unit torque about that axis
-        # (WheelLoads: torque_i = r_w F_i), and the offset of its speed target
-        # that the drives' proportional loop turns into them.
-        spin_row = virtual_from_motor(config.robot)[2]
-        motor_per_yaw = config.robot.wheel_radius * WheelLoads(config, alpha_deg).F_per_yaw
-        spin_per_yaw = float(spin_row @ motor_per_yaw) / config.motor.speed_gain
-
-        class Tracker(LeafSystem):
-            def __init__(self):
-                super().__init__()
-                self._x = self.DeclareVectorInputPort("planar_state", 8)
-                self._w = self.DeclareVectorInputPort("motor_speed", 3) if yaw else None
-                self._held = self.DeclareDiscreteState(3)
-                self.DeclarePeriodicUnrestrictedUpdateEvent(config.controller.period, 0.0,
-                                                            self._update)
-                self.DeclareStateOutputPort("virtual_wheel_target", self._held)
-
-            def _update(self, context, state):
-                t = context.get_time()
-                u_z = 0.0
-                if t >= times[-1]:
-                    ref, tau = states[:, -1].copy(), 0.0
-                    ref[2:] = 0.0
-                else:
-                    ref = np.array([np.interp(t, times, states[i]) for i in range(4)])
-                    tau = float(np.interp(t, times, torques))
-                    if yaw:
-                        u_z = (float(spin_row @ self._w.Eval(context)) + spin_per_yaw
-                               * float(np.interp(t, times, result.yaw_torque)))
-                u_ff = -ratio * ref[3] - tau / (ratio * k_v)
-                x = self._x.Eval(context)
-                u_s = ca * u_ff - K @ (x[0:4] - ca * ref)
-                u_c = sa * u_ff - K @ (x[4:8] - sa * ref)
-                state.get_mutable_discrete_state(self._held).set_value([u_s, u_c, u_z])
-
-        return Tracker()
-
-
 def replay(config: Config, alpha_deg: float, result: "BoundResult", beta_deg=None,
            duration_s: float = 5.0, yaw: bool = False):
     """The trajectory ``result`` as feed-forward with LQR tracking in the 3-D
-    simulation, from beta_deg (default: the trajectory's own); an
-    EpisodeResult.  ``yaw``: with the plan's torque about the body's axis
-    (``TrajectoryTracker``)."""
-    from .recovery import EpisodeRunner
-
-    def attach(builder, handles):
-        tracker = builder.AddNamedSystem("tracker", TrajectoryTracker(config, alpha_deg, result,
-                                                                      yaw=yaw))
-        builder.Connect(handles.estimator.GetOutputPort("planar_state"),
-                        tracker.GetInputPort("planar_state"))
-        if yaw:
-            builder.Connect(handles.motor_speed.get_output_port(),
-                            tracker.GetInputPort("motor_speed"))
-        builder.Connect(tracker.get_output_port(0), handles.residual_input)
-
-    runner = EpisodeRunner(config, "external", attach=attach)
+    simulation (``controllers.tracker``), from beta_deg (default: the
+    trajectory's own); an EpisodeResult.  ``yaw``: with the plan's torque
+    about the body's axis."""
+    runner = EpisodeRunner(config, Tracker(alpha_deg, result, yaw, yaw_speed_per_torque(
+        config, alpha_deg)))
     beta = result.beta_deg if beta_deg is None else beta_deg
     return runner.run(alpha_deg, beta, duration_s)
+
+
+def yaw_speed_per_torque(config: Config, alpha_deg: float) -> float:
+    """The offset of the yaw virtual wheel's speed target per N m of torque
+    about the body's axis: the motor torques for a unit yaw torque
+    (``WheelLoads``: torque_i = r_w F_i), through the motor-to-virtual map's
+    spin row, over the drives' proportional gain."""
+    spin_row = virtual_from_motor(config.robot)[2]
+    motor_per_yaw = config.robot.wheel_radius * WheelLoads(config, alpha_deg).F_per_yaw
+    return float(spin_row @ motor_per_yaw) / config.motor.speed_gain

@@ -1,49 +1,42 @@
-"""The closed loop: plant, estimator, LQR, residual, kinematics and motors.
+"""The closed loop: plant, estimator, a controller, kinematics and motors.
 
 ``build_diagram(config, controller, policy=None)`` returns a Drake Diagram::
 
-  plant --state--> estimator --planar_state--> zero-order hold --> LQR (-K)
-    ^                  |  observation                                  |
-    |                  v                                               v
-  motors <-- J <-- adder <----------- residual (policy, or the "residual"
-    ^                                  input port the gym adapter drives)
+  plant --state--> estimator --planar_state, observation--> [robot: sensor noise]
+    ^                                                              |
+    |                                                              v
+  motors <-- [robot: delay] <-- omniwheel J <-- virtual-wheel targets <-- controller
+    ^
     +-- wheel speeds (from the plant state)
 
-Controllers: "passive" (drives off, zero torque), "lqr" (LQR alone),
-"mpc" (the constrained MPC of control/mpc.py in the LQR's place),
-"compound" (LQR plus a residual: from ``policy`` when given, else from the
-exported "residual" input, the RL action in rad/s of virtual-wheel target
-speed, sagittal and coronal; either fades out near upright below
-``controller.residual_gate_deg``, see control/residual_gate.py), and
-"external" (no LQR: the exported input
-"virtual_wheel_target" [sagittal, coronal, yaw] in rad/s drives the motors,
-for a controller of your own; see examples/custom_controller.py).
+The controller is one of the registry's (``controllers``: "passive", "lqr",
+"compound", "mpc", "tracker", "external", and any registered since), given
+by name (with ``policy`` for "compound") or as a ``Controller`` instance;
+it adds its systems between the sensed signals and the virtual-wheel target
+speeds [sagittal, coronal, yaw] in rad/s.  The robot's side (``robot/``:
+sensor noise, loop delay, a push) is added from ``config.truth``; the
+controllers read the nominal config.
 
 Exported outputs: "plant_state", "observation", "planar_state", "tilt",
 "ball_offset", "height", "motor_speed", "motor_target", "motor_torque",
-"contact_results"; input "residual" for "compound" without a policy.
+"contact_results"; inputs: those the controller exports ("residual" for
+"compound" without a policy, "virtual_wheel_target" for "external").
 """
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (
-    Adder,
-    ConstantVectorSource,
-    DiscreteTimeDelay,
-    MatrixGain,
-)
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
-from .control import GatedResidualHold, MotorDrives, SampleAndHold, design_lqr, omni_jacobian
+from . import controllers
+from .control import MotorDrives, omni_jacobian
+from .controllers import Controller, ControllerPorts, Sensed
 from .estimator import Estimator
 from .model import BallbotModel, add_ballbot
 from .params import Config, truth_config
-
-CONTROLLERS = ("passive", "lqr", "compound", "mpc")
-BUILDABLE = CONTROLLERS + ("external",)
+from .robot import add_delay, add_push, add_sensors
 
 
 @dataclass
@@ -55,11 +48,21 @@ class BallbotHandles:
     motor_speed: MatrixGain  # plant state -> the three hub speeds
     motor_target: object  # output source of the three target speeds
     motor_torque: object  # output source of the three torques
-    residual_input: object | None  # "residual" or "virtual_wheel_target" input, or None
-    policy_system: object | None
+    residual_input: object | None  # the controller's exported input, or None
+    controller: Controller
+    controller_ports: ControllerPorts
     visualizer: MeshcatVisualizer | None = None
-    mpc_system: object | None = None  # control.mpc.MpcController for "mpc"
-    push_system: object | None = None  # control.truth.Push when config.truth pushes
+    push_system: object | None = None  # robot.Push when config.truth pushes
+
+    @property
+    def policy_system(self):
+        """The compound controller's ``PolicySystem`` (None without one)."""
+        return self.controller_ports.systems.get("policy")
+
+    @property
+    def mpc_system(self):
+        """The MPC controller's ``MpcController`` (None for the others)."""
+        return self.controller_ports.systems.get("mpc")
 
 
 def wheel_speed_selector(model: BallbotModel) -> np.ndarray:
@@ -72,30 +75,17 @@ def wheel_speed_selector(model: BallbotModel) -> np.ndarray:
     return S
 
 
-def lqr_gain_matrix(K: np.ndarray) -> np.ndarray:
-    """3 x 8: the planar gain in both planes; the yaw wheel target is zero."""
-    G = np.zeros((3, 8))
-    G[0, 0:4] = -K.ravel()
-    G[1, 4:8] = -K.ravel()
-    return G
-
-
 def add_controlled_ballbot(
     builder: DiagramBuilder,
     config: Config,
-    controller: str,
+    controller: "str | Controller",
     policy=None,
     meshcat: Meshcat | None = None,
 ) -> BallbotHandles:
     """Adds the robot and its controller to ``builder``; returns handles."""
-    if controller not in BUILDABLE:
-        raise ValueError(
-            f"unknown controller {controller!r}: choose one of {', '.join(BUILDABLE)}"
-        )
-    if policy is not None and controller != "compound":
-        raise ValueError("a policy is only used by the 'compound' controller")
-    # The simulated robot (config.truth applied); the controllers below read
-    # the nominal config.
+    controller = controllers.make(controller, policy)
+    # The simulated robot (config.truth applied); the controller reads the
+    # nominal config.
     truth = truth_config(config)
     model = add_ballbot(builder, truth)
     plant = model.plant
@@ -106,77 +96,21 @@ def add_controlled_ballbot(
     builder.Connect(plant.get_state_output_port(), estimator.get_input_port(0))
     speed = builder.AddNamedSystem("wheel_speed", MatrixGain(wheel_speed_selector(model)))
     builder.Connect(plant.get_state_output_port(), speed.get_input_port())
-    sensed = _add_sensors(builder, config, estimator, speed)
-    push = None
-    if config.truth.push_impulse > 0:
-        from .control.truth import Push
+    sensed = Sensed(**add_sensors(builder, config, {
+        "planar_state": estimator.GetOutputPort("planar_state"),
+        "observation": estimator.GetOutputPort("observation"),
+        "wheel_speed": speed.get_output_port()}))
+    push = add_push(builder, config.truth, plant, model.body)
 
-        push = builder.AddNamedSystem("push", Push(config.truth, model.body))
-        builder.Connect(push.get_output_port(), plant.get_applied_spatial_force_input_port())
-
-    residual_input = None
-    policy_system = None
-    mpc = None
-    if controller == "passive":
+    ports = controller.add_to(builder, config, sensed)
+    if ports.virtual_target is None:  # drives off
         zero = builder.AddNamedSystem("drives_off", ConstantVectorSource(np.zeros(3)))
         builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
-        target_source = zero.get_output_port()
-        torque_source = zero.get_output_port()
-    elif controller == "mpc":
-        from .control.mpc import MpcController
-
-        mpc = builder.AddNamedSystem("mpc", MpcController(config))
-        builder.Connect(sensed["planar_state"], mpc.GetInputPort("planar_state"))
-        builder.Connect(sensed["wheel_speed"], mpc.GetInputPort("wheel_speed"))
-        kinematics = builder.AddNamedSystem(
-            "omni_kinematics", MatrixGain(omni_jacobian(config.robot)))
-        builder.Connect(mpc.get_output_port(), kinematics.get_input_port())
-        target_source, torque_source = _add_drives(builder, truth, kinematics, sensed, plant)
-    elif controller == "external":
-        kinematics = builder.AddNamedSystem(
-            "omni_kinematics", MatrixGain(omni_jacobian(config.robot)))
-        residual_input = kinematics.get_input_port()
-        target_source, torque_source = _add_drives(builder, truth, kinematics, sensed, plant)
+        target_source = torque_source = zero.get_output_port()
     else:
-        design = design_lqr(config)
-        period = config.controller.period
-        hold = builder.AddNamedSystem("sample", SampleAndHold(period, 8))
-        builder.Connect(sensed["planar_state"], hold.get_input_port())
-        lqr = builder.AddNamedSystem("lqr", MatrixGain(lqr_gain_matrix(design.K)))
-        builder.Connect(hold.get_output_port(), lqr.get_input_port())
-        kinematics = builder.AddNamedSystem(
-            "omni_kinematics", MatrixGain(omni_jacobian(config.robot))
-        )
-        if controller == "compound":
-            adder = builder.AddNamedSystem("adder", Adder(2, 3))
-            builder.Connect(lqr.get_output_port(), adder.get_input_port(0))
-            lift = builder.AddNamedSystem(
-                "residual_to_virtual", MatrixGain(np.vstack([np.eye(2), np.zeros((1, 2))]))
-            )
-            builder.Connect(lift.get_output_port(), adder.get_input_port(1))
-            builder.Connect(adder.get_output_port(), kinematics.get_input_port())
-            if policy is None:
-                # The action is held for one residual period, like the
-                # policy's output below, so gym and diagram rollouts match.
-                # It fades near upright like the policy's (control/residual_gate.py).
-                hold_residual = builder.AddNamedSystem(
-                    "residual_hold", GatedResidualHold(
-                        config.controller.residual_period, config.controller.residual_gate_deg,
-                        rate_s=config.controller.residual_gate_rate_s))
-                builder.Connect(sensed["observation"], hold_residual.GetInputPort("observation"))
-                builder.Connect(hold_residual.get_output_port(), lift.get_input_port())
-                residual_input = hold_residual.GetInputPort("u")
-            else:
-                from .policy import PolicySystem, load_policy
-
-                loaded = load_policy(policy) if isinstance(policy, (str, Path)) else policy
-                policy_system = builder.AddNamedSystem("policy", PolicySystem(loaded, config))
-                builder.Connect(sensed["observation"], policy_system.get_input_port(0))
-                builder.Connect(policy_system.get_output_port(0), lift.get_input_port())
-        else:
-            builder.Connect(lqr.get_output_port(), kinematics.get_input_port())
-        target_source, torque_source = _add_drives(builder, truth, kinematics, sensed, plant)
-
+        target_source, torque_source = _add_drives(builder, config, truth, ports.virtual_target,
+                                                   sensed, plant)
+    inputs = list(ports.inputs.values())
     visualizer = None
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
@@ -184,40 +118,21 @@ def add_controlled_ballbot(
             MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 50),
         )
     return BallbotHandles(model, estimator, speed, target_source, torque_source,
-                          residual_input, policy_system, visualizer, mpc, push)
+                          inputs[0] if inputs else None, controller, ports, visualizer, push)
 
 
-def _add_sensors(builder, config, estimator, speed) -> dict:
-    """The ports the controllers and drives read: the estimator's and the
-    measured wheel speeds, through ``NoisySensors`` when config.truth has
-    sensor noise."""
-    from .control.truth import NoisySensors, has_noise
-
-    ports = {"planar_state": estimator.GetOutputPort("planar_state"),
-             "observation": estimator.GetOutputPort("observation"),
-             "wheel_speed": speed.get_output_port()}
-    if not has_noise(config.truth):
-        return ports
-    noise = builder.AddNamedSystem("sensor_noise", NoisySensors(
-        config.truth, config.controller.period, config.robot.ball_radius))
-    for name, port in ports.items():
-        builder.Connect(port, noise.GetInputPort(name))
-    return {name: noise.GetOutputPort(name) for name in ports}
-
-
-def _add_drives(builder, truth, kinematics, sensed, plant):
-    """Motor drives (the simulated robot's, ``truth``) between the
-    kinematics' targets and the plant, the targets ``truth.delay_steps``
-    plant steps late."""
+def _add_drives(builder, config, truth, virtual_target, sensed, plant):
+    """The omniwheel kinematics (virtual-wheel to motor speeds) and the motor
+    drives (the simulated robot's, ``truth``) between the controller's targets
+    and the plant, the targets ``truth.delay_steps`` plant steps late; returns
+    the (target, torque) output ports."""
+    kinematics = builder.AddNamedSystem("omni_kinematics",
+                                        MatrixGain(omni_jacobian(config.robot)))
+    builder.Connect(virtual_target, kinematics.get_input_port())
     motors = builder.AddNamedSystem("motors", MotorDrives(truth.motor))
-    target = kinematics.get_output_port()
-    if truth.truth.delay_steps > 0:
-        delay = builder.AddNamedSystem("loop_delay", DiscreteTimeDelay(
-            truth.contact.time_step, truth.truth.delay_steps, 3))
-        builder.Connect(target, delay.get_input_port())
-        target = delay.get_output_port()
-    builder.Connect(target, motors.GetInputPort("target_speed"))
-    builder.Connect(sensed["wheel_speed"], motors.GetInputPort("wheel_speed"))
+    builder.Connect(add_delay(builder, truth, kinematics.get_output_port()),
+                    motors.GetInputPort("target_speed"))
+    builder.Connect(sensed.wheel_speed, motors.GetInputPort("wheel_speed"))
     builder.Connect(motors.get_output_port(0), plant.get_actuation_input_port())
     return kinematics.get_output_port(), motors.get_output_port(0)
 
@@ -231,14 +146,14 @@ def export_ports(builder: DiagramBuilder, handles: BallbotHandles) -> None:
     builder.ExportOutput(handles.motor_target, "motor_target")
     builder.ExportOutput(handles.motor_torque, "motor_torque")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
-    if handles.residual_input is not None:
-        name = "residual" if handles.residual_input.size() == 2 else "virtual_wheel_target"
-        builder.ExportInput(handles.residual_input, name)
+    for name, port in handles.controller_ports.inputs.items():
+        if port is handles.residual_input:  # (not connected from outside)
+            builder.ExportInput(port, name)
 
 
 def build_diagram(
     config: Config,
-    controller: str,
+    controller: "str | Controller",
     policy=None,
     meshcat: Meshcat | None = None,
 ) -> Diagram:
@@ -251,5 +166,5 @@ def build_diagram(
     handles = add_controlled_ballbot(builder, config, controller, policy, meshcat)
     export_ports(builder, handles)
     diagram = builder.Build()
-    diagram.set_name(f"ballbot_{controller}")
+    diagram.set_name(f"ballbot_{handles.controller.name}")
     return diagram

@@ -11,15 +11,17 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
+from pydrake.systems.framework import PortDataType
+
+from .control import build_design_model
+from .diagram import build_diagram
+from .gym_env import build_env_diagram
 from .params import Config
+from .paths import DEFAULT_POLICY
 
 
 def diagrams_to_render(config: Config) -> dict:
     """name -> (description, built Diagram)."""
-    from .control import build_design_model
-    from .diagram import build_diagram
-    from .paths import DEFAULT_POLICY
-
     out = {
         "closed_loop_lqr": ("the 3-D robot under the LQR", build_diagram(config, "lqr")),
         "closed_loop_compound": (
@@ -34,13 +36,8 @@ def diagrams_to_render(config: Config) -> dict:
         out["closed_loop_compound_policy"] = (
             "the compound controller with the trained policy inside the diagram",
             build_diagram(config, "compound", policy=DEFAULT_POLICY))
-    try:
-        from .gym_env import build_env_diagram
-    except ImportError:
-        pass
-    else:
-        out["gym_env"] = ("the diagram the gym adapter simulates (with reward and "
-                          "termination)", build_env_diagram(config)[0])
+    out["gym_env"] = ("the diagram the gym adapter simulates (with reward and "
+                      "termination)", build_env_diagram(config)[0])
     return out
 
 
@@ -96,8 +93,6 @@ def _type_name(system) -> str:
 
 
 def _size(port) -> int | None:
-    from pydrake.systems.framework import PortDataType
-
     return None if port.get_data_type() == PortDataType.kAbstractValued else port.size()
 
 

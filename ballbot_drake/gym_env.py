@@ -15,7 +15,7 @@
   observation, so the residual can tell a ball already rolling under the
   body from one at rest (docs/gym.md); with ``controller.residual_wedge_deg``
   set, observation and action are in that canonical wedge
-  (``control.symmetry``);
+  (``symmetry``);
 - reward: -|beta| + c, beta in rad, c = 0.7 (the paper's);
 - terminated on a fall (beta past the fall angle, or the ball out of the
   wheels, or a non-finite action); truncated at the episode's duration, or
@@ -40,12 +40,12 @@ from pydrake.gym import DrakeGymEnv
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
 
-from .control.symmetry import move_observation, symmetry_matrices
 from .diagram import add_controlled_ballbot, export_ports
 from .estimator import OBSERVATION_NAMES, StateIndex
 from .params import Config, load_config
 from .policy import OBSERVATION_SCALE, canonical_frame, normalize_observation, residual_scale
 from .recovery import MAX_BETA_DEG, FallDetector, apply_initial_tilt, cos_tilt, settled_state
+from .symmetry import move_observation, symmetry_matrices
 
 ENV_ID = "BallbotRecovery-v0"
 

@@ -30,6 +30,7 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
+from .symmetry import is_wedge_centre, three_wheels_120_apart, wedge_centres_deg
 from .typed_yaml import ConfigError, check_tree, short_error
 
 __all__ = ["Config", "ConfigError", "dump_config", "load_config", "validate"]
@@ -173,29 +174,28 @@ class ControllerParams:
     residual_period: float = 0.02  # s (50 Hz) [assumption]
     # Below this inclination the residual fades out, (beta / gate)^2, so the
     # compound controller rests like the LQR (control/residual_gate.py); 0:
-    # off, the paper's compound controller [ours: 5 deg left the residual
-    # too little to learn from (the policy only reached the LQR's score in
-    # 40k steps), 2 deg keeps the recovery and rests; docs/results.md].
+    # off, the paper's compound controller [ours: how the gate was chosen,
+    # docs/results.md].
     residual_gate_deg: float = 2.0  # deg
     # Weight of the tilt rate in the gate, beta^2 + (T beta')^2 [ours: 0, the
     # tilt alone; > 0 keeps the residual on while the body swings fast].
     residual_gate_rate_s: float = 0.0  # s
-    # The policy learns in one canonical wedge (control/symmetry.py): the
+    # The policy learns in one canonical wedge (symmetry.py): the
     # gym env moves its observation by the robot's symmetry into the
     # 60-degree wedge centred here (deg: 0, 60, ..., 300 for the default
     # wheels) and its action back, so the compound controller has the
     # robot's symmetry exactly.  None: the robot's frame (the paper).  A
     # trained policy acts in the frame its file records (policy.py).
-    # [ours: the shipped policy learned one wedge, 90 of the validation
-    # grid's 144 tilts against 63 in the robot's frame; docs/results.md]
+    # [ours: one wedge against the robot's frame, docs/results.md]
     residual_wedge_deg: float | None = 120.0
     # Within this angle of the wedge's edges (the mirror lines), the
     # diagram's residual is blended with its mirror image, so that it is
-    # continuous across them (control/symmetry.py); 0: the network's action
+    # continuous across them (symmetry.py); 0: the network's action
     # as it is, which jumps there.  Applied where the policy runs in the
-    # diagram (PolicySystem); the gym env, whose agent holds the actor, does
-    # not blend, so a policy learns without it.  [ours: the residual
-    # chattered across the line toward each wheel; docs/results.md]
+    # diagram (PolicySystem); in training the gym env's agent holds the actor,
+    # and blends only with ``ddpg.wedge_blend`` (training/configs/paper.yaml
+    # sets it, so the shipped policy learned through the blend it acts with).
+    # [ours: why, docs/results.md]
     residual_wedge_blend_deg: float = 5.0
     # Viscous damping of the planar model [assumption: small, identified
     # from the 3-D plant's rolling resistance; see tests].
@@ -338,12 +338,6 @@ def _nonnegative(value, name: str) -> None:
 
 
 def _check_wedge(azimuths, centre) -> None:
-    from .control.symmetry import (  # (numpy only)
-        is_wedge_centre,
-        three_wheels_120_apart,
-        wedge_centres_deg,
-    )
-
     _require(three_wheels_120_apart(azimuths),
              "controller.residual_wedge_deg",
              f"needs three wheels 120 deg apart, got {list(azimuths)}")

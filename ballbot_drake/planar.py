@@ -23,10 +23,12 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from pydrake.math import cos, sin
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform, cos, sin
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from .model import build_plant_only
 from .params import Config, dump_config
 
 GRAVITY = 9.81
@@ -69,10 +71,6 @@ def planar_params(config: Config) -> PlanarParams:
 
 @lru_cache(maxsize=16)
 def _planar_params_cached(config_yaml: str) -> PlanarParams:
-    from pydrake.common.yaml import yaml_load_typed
-
-    from .model import build_plant_only
-
     config = yaml_load_typed(schema=Config, data=config_yaml)
     builder, model = build_plant_only(config)
     plant = model.plant
@@ -83,8 +81,6 @@ def _planar_params_cached(config_yaml: str) -> PlanarParams:
         if plant.get_body(i).name() != "ball"
     ]
     # Upright: body frame = world frame, origin at the ball centre.
-    from pydrake.math import RigidTransform
-
     plant.SetFreeBodyPose(context, model.body, RigidTransform())
     M_BBo_B = plant.CalcSpatialInertia(
         context, model.body.body_frame(), [b.index() for b in above]

@@ -8,6 +8,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from . import controllers  # noqa: E402
+
 WHEEL_COLORS = ("tab:red", "tab:green", "tab:blue")
 
 
@@ -137,8 +139,7 @@ def plot_comparison(lqr, compound, path) -> Path:
     only_c, only_l = b & ~a, a & ~b
     ax.scatter(alphas[both], betas[both], s=size, c="0.85", lw=0, label="both recover")
     name_l, name_c = lqr.spec.controller, compound.spec.controller
-    label = {"lqr": "LQR", "mpc": "MPC"}
-    name_l, name_c = label.get(name_l, name_l), label.get(name_c, name_c)
+    name_l, name_c = controllers.label(name_l), controllers.label(name_c)
     ax.scatter(alphas[only_c], betas[only_c], s=size * 1.4, c="tab:green", lw=0,
                label=f"only {name_c} ({only_c.sum()})")
     ax.scatter(alphas[only_l], betas[only_l], s=size * 1.4, c="tab:red", lw=0,

@@ -13,10 +13,10 @@ import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from .control.residual_gate import residual_gate
-from .control.symmetry import CanonicalFrame
 from .estimator import OBSERVATION_NAMES
 from .params import Config
-from .training.policy_io import Policy, PolicyFileError, load_policy
+from .policy_file import Policy, PolicyFileError, load_policy
+from .symmetry import CanonicalFrame
 
 __all__ = [
     "OBSERVATION_SCALE",
@@ -45,7 +45,7 @@ def residual_scale(config: Config) -> float:
 
 def canonical_frame(config: Config, centre_deg: float | None) -> CanonicalFrame | None:
     """The canonical wedge centred on ``centre_deg`` for the config's wheels
-    (``control.symmetry``), or None (the robot's frame) for None."""
+    (``symmetry``), or None (the robot's frame) for None."""
     if centre_deg is None:
         return None
     try:
@@ -66,7 +66,7 @@ class PolicySystem(LeafSystem):
     in a gym step, see ``control.sample_hold``); the residual fades out
     near upright (``control.residual_gate``, as in training).  The actor
     acts in the frame it was trained in, which its file records
-    (``Policy.residual_wedge_deg``: a canonical wedge, ``control.symmetry``,
+    (``Policy.residual_wedge_deg``: a canonical wedge, ``symmetry``,
     or None, the robot's frame; files from before the option: the robot's).
     A non-finite action stops
     the simulation (``failed`` is then True) and the residual is set to zero.

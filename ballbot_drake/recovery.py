@@ -20,12 +20,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
-from .diagram import CONTROLLERS, add_controlled_ballbot, export_ports
+from . import controllers
+from .controllers import Controller, ControllerError
+from .diagram import add_controlled_ballbot, export_ports
 from .estimator import StateIndex, inclination
 from .params import Config, dump_config, truth_config
 
@@ -37,12 +40,13 @@ class EpisodeInputError(ValueError):
     """An impossible initial tilt, duration or controller."""
 
 
-def check_episode_args(controller: str, alpha_deg: float, beta_deg: float,
+def check_episode_args(controller: "str | Controller", alpha_deg: float, beta_deg: float,
                        duration_s: float) -> None:
-    if controller not in CONTROLLERS and controller != "external":
-        raise EpisodeInputError(
-            f"unknown controller {controller!r}: choose one of {', '.join(CONTROLLERS)}"
-        )
+    if not isinstance(controller, Controller):
+        try:
+            controllers.get(controller)
+        except ControllerError as err:
+            raise EpisodeInputError(str(err)) from None
     for name, value in (("alpha", alpha_deg), ("beta", beta_deg),
                         ("duration", duration_s)):
         if not (isinstance(value, (int, float)) and math.isfinite(value)):
@@ -139,8 +143,9 @@ class EpisodeResult:
     sim_time_s: float
     wall_s: float
     real_time_factor: float
-    policy_failed: bool = False  # the policy gave a non-finite action
-    # "mpc" only: solves, their wall time in ms (median, p95, max), failures
+    policy_failed: bool = False  # the controller stopped the episode (a non-finite action)
+    # The controller's own figures (``Controller.stats``): the MPC's solves,
+    # their wall time in ms (median, p95, max), failures; None for the others
     mpc_solves: dict | None = None
     trajectory: Trajectory | None = field(default=None, repr=False)
 
@@ -154,27 +159,33 @@ class EpisodeResult:
 class EpisodeRunner:
     """A diagram and simulator built once, for many episodes."""
 
-    def __init__(self, config: Config, controller: str, policy=None, meshcat=None,
-                 log: bool = True, attach=None):
-        """``attach(builder, handles)``, with controller "external": adds a
-        controller of your own and connects it to ``handles.residual_input``
-        (the virtual-wheel targets) and whatever it reads."""
-        if controller == "external" and attach is None:
-            raise EpisodeInputError("the external controller needs attach(builder, handles)")
-        if controller not in CONTROLLERS and controller != "external":
-            raise EpisodeInputError(
-                f"unknown controller {controller!r}: choose one of {', '.join(CONTROLLERS)}"
-            )
-        if controller == "compound" and policy is None:
-            raise EpisodeInputError("the compound controller needs a policy")
+    def __init__(self, config: Config, controller: "str | Controller", policy=None,
+                 meshcat=None, log: bool = True, attach=None):
+        """``controller``: a registered name (``controllers.names()``; with
+        ``policy`` for "compound") or a ``Controller``.  ``attach(builder,
+        handles)``, with controller "external": adds a controller of your own
+        and connects it to ``handles.residual_input`` (the virtual-wheel
+        targets) and whatever it reads."""
+        try:
+            if attach is not None:  # the option of a controller wired from outside
+                if not isinstance(controller, str) or policy is not None:
+                    raise ControllerError("attach goes with a controller's name alone")
+                cls = controllers.get(controller)
+                if "attach" not in getattr(cls, "__dataclass_fields__", {}):
+                    raise ControllerError(f"the {controller} controller takes no attach")
+                controller = cls(attach=attach)
+            controller = controllers.make(controller, policy)
+        except ControllerError as err:
+            raise EpisodeInputError(str(err)) from None
+        refusal = controller.episode_refusal()
+        if refusal is not None:
+            raise EpisodeInputError(refusal)
         self.config = config
-        self.controller = controller
+        self.controller = controller.name
         self.meshcat = meshcat
         builder = DiagramBuilder()
-        self.handles = add_controlled_ballbot(builder, config, controller, policy, meshcat)
-        if attach is not None:
-            attach(builder, self.handles)
-            self.handles.residual_input = None  # connected, not exported
+        self.handles = add_controlled_ballbot(builder, config, controller, meshcat=meshcat)
+        controller.connect(builder, self.handles)
         export_ports(builder, self.handles)
         self._loggers = {}
         if log:
@@ -189,7 +200,7 @@ class EpisodeRunner:
                                          builder, LOG_PERIOD),
             }
         self.diagram = builder.Build()
-        self.diagram.set_name(f"ballbot_{controller}")
+        self.diagram.set_name(f"ballbot_{controller.name}")
         self.plant = self.handles.model.plant
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
@@ -229,7 +240,7 @@ class EpisodeRunner:
             stop_on_fall: bool = True, record: bool = False) -> EpisodeResult:
         """One episode.  ``record``: keep a Meshcat animation (needs meshcat)."""
         duration_s = self.config.episode.duration if duration_s is None else duration_s
-        check_episode_args(self.controller, alpha_deg, beta_deg, duration_s)
+        check_episode_args(self.handles.controller, alpha_deg, beta_deg, duration_s)
         self.set_initial_state(alpha_deg, beta_deg)
         visualizer = self.handles.visualizer
         if record:
@@ -238,12 +249,8 @@ class EpisodeRunner:
             visualizer.DeleteRecording()
             visualizer.StartRecording(set_transforms_while_recording=False)
         self._fall = None
-        policy = self.handles.policy_system
-        if policy is not None:
-            policy.reset_failure()
-        mpc = self.handles.mpc_system
-        if mpc is not None:
-            mpc.problem.reset()
+        h = self.handles
+        h.controller.reset(h.controller_ports)
         if self.handles.push_system is not None and self.config.truth.push_along_alpha:
             self.handles.push_system.set_direction(alpha_deg)
         if stop_on_fall:
@@ -253,8 +260,9 @@ class EpisodeRunner:
         self.simulator.Initialize()
         start = time.perf_counter()
         self.simulator.AdvanceTo(duration_s)
-        if policy is not None and policy.failed:
-            self._fall = ("policy_nan", self.context.get_time())
+        failure = h.controller.failure(h.controller_ports)
+        if failure is not None:
+            self._fall = (failure, self.context.get_time())
         wall = time.perf_counter() - start
         if record:
             visualizer.StopRecording()
@@ -263,8 +271,7 @@ class EpisodeRunner:
             reason = self.fall_reason(self._plant_positions())
             if reason:
                 self._fall = (reason, duration_s)
-        return self._result(alpha_deg, beta_deg, duration_s, wall,
-                            policy is not None and policy.failed)
+        return self._result(alpha_deg, beta_deg, duration_s, wall, failure is not None)
 
     def _result(self, alpha_deg, beta_deg, duration_s, wall, policy_failed):
         ep = self.config.episode
@@ -301,8 +308,7 @@ class EpisodeRunner:
             wall_s=float(wall),
             real_time_factor=float(sim_time / wall) if wall > 0 else float("inf"),
             policy_failed=bool(policy_failed),
-            mpc_solves=(None if self.handles.mpc_system is None
-                        else self.handles.mpc_system.problem.stats()),
+            mpc_solves=self.handles.controller.stats(self.handles.controller_ports),
             trajectory=traj,
         )
 
@@ -334,8 +340,6 @@ def run_episode(config: Config, controller: str, alpha_deg: float, beta_deg: flo
 def replay_html(config: Config, controller: str, alpha_deg: float, beta_deg: float,
                 duration_s: float, policy=None) -> tuple[EpisodeResult, str]:
     """Runs one recovery with Meshcat and returns (result, self-contained HTML)."""
-    from pydrake.geometry import Meshcat, MeshcatParams
-
     meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
     runner = EpisodeRunner(config, controller, policy, meshcat=meshcat)
     # Look at the robot from the side, slightly above; the floor is drawn by

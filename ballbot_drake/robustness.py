@@ -9,21 +9,23 @@ robot's three-fold and mirror symmetry makes distinct (toward a wheel at
 90, away from one at 150, and between), or, for ``push``, a push at rest
 toward each of those directions.
 
-Each (perturbation, value) is one resumable run of the map sweeps' workers
-(process pool or Ray), written to ``out_dir/<name>/<value>/cells.jsonl``.
+Each (perturbation, value) is one resumable run of the maps' episodes on
+the cell runner (``cells.run_resumable``: process pool or Ray), written to
+``out_dir/<controller>/<name>/<value>/cells.jsonl``.
 """
 
 import copy
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .cells import run_resumable
+from .controllers import Controller
+from .maps import Grid, MapError, episode_task, make_spec
 from .params import Config, validate
-from .sweep import Grid, SweepError, make_spec
 
 DIRECTIONS = (90.0, 105.0, 120.0, 135.0, 150.0)  # deg: the distinct directions
 EDGE_BETAS = (9.0, 11.0, 13.0)  # deg: around the LQR's nominal edge (9-13)
@@ -56,7 +58,7 @@ PERTURBATIONS = {
 }
 
 
-class RobustnessError(SweepError):
+class RobustnessError(MapError):
     """A bad perturbation name or value (exit 2 in the CLI)."""
 
 
@@ -108,41 +110,25 @@ def _value_folder(value: float) -> str:
     return f"{value:g}".replace("-", "m")
 
 
-def run_perturbation(config: Config, controller: str, policy_path, name: str,
+def run_perturbation(config: Config, controller: "str | Controller", policy_path, name: str,
                      values, out_dir, *, workers=None, backend="process", ray_address=None,
                      progress=True, label: str | None = None) -> list[dict]:
     """One row per value: recovered trials and their fraction; ``label``
     names the controller in the rows and folders (default: ``controller``)."""
-    label = label or controller
-    from .sweep import MANIFEST, _read_done, _run_processes, _run_ray
-
+    label = label or (controller if isinstance(controller, str) else controller.name)
     rows = []
     for value in values:
         cfg = perturbed(config, name, value)
         spec = make_spec(cfg, controller, _GRID, DURATION_S, policy_path)
-        folder = Path(out_dir) / label / name / _value_folder(value)
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / "cells.jsonl"
         # A folder of another configuration, controller or policy is refused
         # (as for the maps), not mixed in.
-        done = _read_done(folder, spec)
-        (folder / MANIFEST).write_text(json.dumps(spec.manifest(), indent=2) + "\n")
-        todo = [c for c in trials(name) if c not in done]
-        if todo:
-            with open(path, "a") as sink:
-                if path.stat().st_size:
-                    sink.write("\n")
-
-                def record(row, done=done, sink=sink):
-                    done[(row["alpha_deg"], row["beta_deg"])] = row
-                    sink.write(json.dumps(row) + "\n")
-                    sink.flush()
-
-                run = _run_ray if backend == "ray" else _run_processes
-                n = workers or os.cpu_count() or 1
-                run(cfg, spec, todo, n, record, progress, ray_address,
-                    total=len(trials(name)), already=len(trials(name)) - len(todo))
-        outcomes = [done[c]["outcome"] == "recovered" for c in trials(name)]
+        run = run_resumable(Path(out_dir) / label / name / _value_folder(value),
+                            spec.manifest(), trials(name),
+                            episode_task(cfg, spec.worker_controller, spec.policy_path),
+                            cell_args=(DURATION_S,), workers=workers, backend=backend,
+                            ray_address=ray_address, progress=progress,
+                            desc=f"{label} {name} {value:g}")
+        outcomes = [run.rows[c]["outcome"] == "recovered" for c in trials(name)]
         rows.append({"perturbation": name, "value": float(value),
                      "unit": PERTURBATIONS[name].unit, "controller": label,
                      "trials": len(outcomes), "recovered": int(sum(outcomes)),
@@ -163,7 +149,7 @@ def summary_score(rows: list[dict]) -> dict:
     return {"per_perturbation": per, "overall": overall}
 
 
-# The sweep spec's grid (unused by the workers: the trials are listed).
+# The map spec's grid (in the manifest; the trials are listed, not taken from it).
 _GRID = Grid(15.0, 12.0, 2.0)
 
 

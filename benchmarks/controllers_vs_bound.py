@@ -37,7 +37,7 @@ def main():
     parser.add_argument("bound", type=Path, help="ballbot bound --alpha-step --out folder")
     args = parser.parse_args()
 
-    from ballbot_drake.sweep import cell_areas, load_map
+    from ballbot_drake.maps import cell_areas, load_map
 
     maps = {name: load_map(args.maps / name) for name in ("lqr", "compound", "mpc")
             if (args.maps / name / "cells.json").is_file()}

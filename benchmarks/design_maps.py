@@ -13,7 +13,7 @@ triangle is an edge toward the wheels below the edge away from them
 figure, DIR/design_maps.png.  ``--controller compound`` maps the shipped
 policy instead (trained on the default design: on another one its residual
 is a policy applied off its training design, its LQR the design's own).
-``--symmetry`` folds each map by the robot's symmetry (sweep.SweepSpec.symmetry),
+``--symmetry`` folds each map by the robot's symmetry (maps.MapSpec.symmetry),
 except the 35-degree zenith's: there the robot barely balances and rounding
 has split the images of a tilt (docs/time_step.md).
 """
@@ -74,9 +74,9 @@ def main():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ballbot_drake.maps import Grid, make_spec, run_map
     from ballbot_drake.params import load_config
     from ballbot_drake.plots import _marker_size, _polar_axes, _scatter_map
-    from ballbot_drake.sweep import Grid, make_spec, run_map
 
     base = load_config()
     grid = Grid(args.alpha_step, args.beta_max, args.beta_step)

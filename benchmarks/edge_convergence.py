@@ -13,7 +13,7 @@ whose outcome differs and why the finer step's episode fell there, and
 whether the coarsest step is within 2 cells of the reference for each
 controller (the project's criterion, docs/time_step.md).  --symmetry runs
 one direction of each orbit of the robot's symmetry and counts its cells
-for all (sweep.SweepSpec.symmetry; 5 of 24 directions at --alpha-step 15).
+for all (maps.MapSpec.symmetry; 5 of 24 directions at --alpha-step 15).
 With --out the
 maps are kept (and a killed run resumes from them); without, they go to a
 temporary folder.
@@ -25,9 +25,9 @@ import dataclasses
 import tempfile
 from pathlib import Path
 
+from ballbot_drake.maps import Grid, make_spec, run_map
 from ballbot_drake.params import load_config
 from ballbot_drake.paths import DEFAULT_POLICY
-from ballbot_drake.sweep import Grid, make_spec, run_map
 
 
 def main() -> None:

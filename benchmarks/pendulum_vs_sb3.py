@@ -25,10 +25,10 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from ballbot_drake.policy_file import load_policy
 from ballbot_drake.training.config import load_training_config
-from ballbot_drake.training.loop import evaluate
+from ballbot_drake.training.evaluation import evaluate
 from ballbot_drake.training.loop import train as train_ours
-from ballbot_drake.training.policy_io import load_policy
 
 CONFIG = Path(__file__).resolve().parents[1] / "training" / "configs" / "pendulum.yaml"
 

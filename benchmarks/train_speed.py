@@ -23,15 +23,18 @@ Throughput is measured over the steps after learning starts, so updates are
 included.  The machine's speed drifts by tens of percent over minutes, so
 ours (paper_fast.yaml) and SB3 run back to back in rounds; each round's
 ratio takes the best of SB3's runs in it (which favours SB3), and the
-median over rounds is the figure.  Target (issue): ours at least 1.5x SB3's.
+median over rounds is the figure (docs/benchmarks.md has the results).
 """
 
 import argparse
+import csv
+import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -39,8 +42,10 @@ import torch
 
 import ballbot_drake.gym_env  # noqa: F401  (registers BallbotRecovery-v0)
 from ballbot_drake.allocator import find_library, loaded, preloaded
-from ballbot_drake.training.config import load_training_config
+from ballbot_drake.training.config import DDPGConfig, load_training_config
+from ballbot_drake.training.ddpg import DDPG
 from ballbot_drake.training.loop import train
+from ballbot_drake.training.replay import ReplayBuffer
 
 ENV = "BallbotRecovery-v0"
 
@@ -65,8 +70,6 @@ def ours_config(steps: int, learning_starts: int, fast: bool = False):
     """paper.yaml as timed here: SB3's network layout, no blend (SB3's DDPG
     has none, and the speed options refuse it), and with ``fast`` the
     speed options of paper_fast.yaml."""
-    from pathlib import Path
-
     overrides = {
         "env_id": ENV, "env_config": str(Path(__file__).with_name("bench_env.yaml")),
         "ddpg.layer_norm": False, "ddpg.critic_action_layer": 0, "ddpg.wedge_blend": False,
@@ -85,10 +88,6 @@ def ours_rate(steps: int, learning_starts: int, fast: bool = False) -> float:
     """Steps/s after learning starts, from the loop's own clock (which leaves
     out evaluations, every 500 steps on one tilt, and the logging at episode
     ends, a few microseconds a step)."""
-    import csv
-    import json
-    from pathlib import Path
-
     config = ours_config(steps, learning_starts, fast)
     with tempfile.TemporaryDirectory() as run_dir:
         train(config, run_dir, progress=False)
@@ -138,6 +137,7 @@ def sb3_rate(steps: int, learning_starts: int, threads: int | None,
 
 
 def _sb3_rate(steps: int, learning_starts: int, threads: int | None) -> float:
+    # (optional: Stable-Baselines3 is needed for this comparison alone)
     from stable_baselines3 import DDPG
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
@@ -173,10 +173,6 @@ def update_ms(layer_norm: bool, repeats: int = 30, per_repeat: int = 20) -> dict
 
 
 def _update_ms(layer_norm: bool, repeats: int, per_repeat: int) -> dict:
-    from ballbot_drake.training.config import DDPGConfig
-    from ballbot_drake.training.ddpg import DDPG
-    from ballbot_drake.training.replay import ReplayBuffer
-
     rng = np.random.default_rng(0)
     buffer = ReplayBuffer(10_000, 7, 2, np.random.default_rng(0))
     for _ in range(5000):

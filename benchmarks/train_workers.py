@@ -16,8 +16,11 @@ evaluations out) for:
 
 The cases run back to back in rounds, in turned order every other round
 (the machine's speed drifts by tens of percent over minutes); each ratio is
-taken within a round, and the median over rounds is the figure.  Target
-(issue): 2 workers at least 1.7x one.
+taken within a round, and the median over rounds is the figure
+(docs/benchmarks.md has the results).
+
+The training package is imported inside the functions: the workers'
+processes import this script, and need not import torch for it.
 """
 
 import argparse

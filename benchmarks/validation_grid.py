@@ -16,7 +16,6 @@ report grid.
 """
 
 import argparse
-import multiprocessing as mp
 import os
 import sys
 from pathlib import Path
@@ -26,14 +25,16 @@ BETAS = [10.5 + k for k in range(6)]
 
 
 def recovered_cells(config_path, controller, policy, workers, alphas=ALPHAS):
-    """Recovered cells of the validation grid, on the map sweeps' workers."""
-    from ballbot_drake.params import dump_config, load_config
-    from ballbot_drake.sweep import _init_worker, _run_cell
+    """Recovered cells of the validation grid, run as the maps run their cells."""
+    from ballbot_drake.cells import run_cells
+    from ballbot_drake.maps import episode_task
+    from ballbot_drake.params import load_config
 
     cells = [(a, b, 5.0) for a in alphas for b in BETAS]
-    init = (dump_config(load_config(config_path)), controller, policy)
-    with mp.get_context("spawn").Pool(workers, _init_worker, init) as pool:
-        return sum(row["outcome"] == "recovered" for row in pool.imap_unordered(_run_cell, cells))
+    recovered = []
+    run_cells(episode_task(load_config(config_path), controller, policy), cells,
+              lambda row: recovered.append(row["outcome"] == "recovered"), workers=workers)
+    return sum(recovered)
 
 
 def main():
@@ -52,11 +53,11 @@ def main():
             parser.error(f"no policy file {path}")
     grids = [("", ALPHAS)]
     if args.mirror_lines:
-        from ballbot_drake.control.symmetry import (
+        from ballbot_drake.params import ConfigError, load_config
+        from ballbot_drake.symmetry import (
             mirror_line_directions_deg,
             three_wheels_120_apart,
         )
-        from ballbot_drake.params import ConfigError, load_config
 
         try:
             wheels = load_config(args.config).robot.wheel_azimuths_deg

@@ -3,16 +3,16 @@
     python examples/map_saved_policy.py --policy training/policies/compound_ddpg.pt \
         --out runs/map --alpha-step 30 --beta-max 20 --beta-step 2
 
-Uses the sweep API directly; the CLI equivalent is `ballbot compare`.
+Uses the maps API directly; the CLI equivalent is `ballbot compare`.
 """
 
 import argparse
 from pathlib import Path
 
+from ballbot_drake.maps import Grid, make_spec, run_map
 from ballbot_drake.params import load_config
 from ballbot_drake.paths import DEFAULT_POLICY
 from ballbot_drake.plots import plot_comparison
-from ballbot_drake.sweep import Grid, make_spec, run_map
 
 
 def main(argv=None):

@@ -44,8 +44,8 @@ def make_random_policy(path, env, scale=0.3, seed=0, obs_dim=7):
     up from the tiny initialisation so that it acts."""
     import torch
 
-    from ballbot_drake.training.ddpg import Actor
-    from ballbot_drake.training.policy_io import save_policy
+    from ballbot_drake.networks import Actor
+    from ballbot_drake.policy_file import save_policy
 
     torch.manual_seed(seed)
     actor = Actor(obs_dim, 2, (64, 64), True, 5.0)

@@ -127,7 +127,7 @@ def test_design_json():
 
 PACKAGE = Path(__file__).resolve().parents[1] / "ballbot_drake"
 CORE = ("params", "model", "sdf", "control", "estimator", "planar", "diagram", "recovery",
-        "sweep", "gym_env", "policy")
+        "maps", "cells", "gym_env", "policy")
 
 
 def import_graph(root: Path = PACKAGE) -> dict[str, set[str]]:
@@ -159,8 +159,7 @@ def import_graph(root: Path = PACKAGE) -> dict[str, set[str]]:
 
 
 def is_cli(module: str) -> bool:
-    return (module in ("ballbot_drake.cli", "ballbot_drake.__main__",
-                       "ballbot_drake.training.cli")
+    return (module in ("ballbot_drake.cli", "ballbot_drake.__main__")
             or module.startswith("ballbot_drake.cli."))
 
 
@@ -185,7 +184,7 @@ def test_the_command_line_modules_import_no_circle_and_the_core_no_cli():
     circles = [m for m in cli if m in reachable({k: v & set(cli) for k, v in graph.items()}, m)]
     assert not circles, f"command-line modules in an import circle: {circles}"
     core = sorted(m for m in graph if is_core(m))
-    assert "ballbot_drake.sweep" in core and "ballbot_drake.control.lqr" in core
+    assert "ballbot_drake.maps" in core and "ballbot_drake.control.lqr" in core
     bad = {m: sorted(t for t in reachable(graph, m) if is_cli(t)) for m in core}
     assert not {m: t for m, t in bad.items() if t}, "the core imports the CLI"
     # Each command module imports the shared helpers and the library, no other command.

@@ -8,16 +8,19 @@ import numpy as np
 import pytest
 import torch
 
+from ballbot_drake.networks import Actor, Critic
 from ballbot_drake.params import ConfigError
+from ballbot_drake.policy_file import PolicyFileError, load_policy, save_policy
 from ballbot_drake.training.config import (
     DDPGConfig,
     config_from_dict,
     config_to_dict,
     load_training_config,
 )
-from ballbot_drake.training.ddpg import DDPG, Actor, Critic, numpy_actor, soft_update
+from ballbot_drake.training.ddpg import DDPG
 from ballbot_drake.training.noise import GaussianNoise, OrnsteinUhlenbeckNoise
-from ballbot_drake.training.policy_io import PolicyFileError, load_policy, save_policy
+from ballbot_drake.training.numpy_actor import numpy_actor
+from ballbot_drake.training.off_policy import soft_update
 from ballbot_drake.training.replay import ReplayBuffer
 
 CONFIGS = Path(__file__).resolve().parents[1] / "training" / "configs"
@@ -419,9 +422,9 @@ def test_wedge_blended_actor_is_the_diagrams_blend():
     """The agent's blended actor gives, for any observation, the residual the
     compound controller in the diagram computes (CanonicalFrame.act): the
     same actor, the same blend, including tilts on and beside the edges."""
-    from ballbot_drake.control.symmetry import CanonicalFrame
     from ballbot_drake.policy import OBSERVATION_SCALE
-    from ballbot_drake.training.ddpg import WedgeBlendedActor
+    from ballbot_drake.symmetry import CanonicalFrame
+    from ballbot_drake.training.ballbot import WedgeBlendedActor
 
     torch.manual_seed(3)
     actor = Actor(7, 2, [32, 32], layer_norm=True, final_layer_init=None)
@@ -459,7 +462,7 @@ def test_wedge_blended_actor_is_the_diagrams_blend():
 
 
 def test_agent_with_wedge_blend_acts_and_learns_through_the_blend():
-    from ballbot_drake.control.symmetry import CanonicalFrame
+    from ballbot_drake.symmetry import CanonicalFrame
 
     frame = CanonicalFrame([90.0, 210.0, 330.0], 120.0, blend_deg=5.0)
     config = DDPGConfig(hidden_sizes=[16, 16], batch_size=8, wedge_blend=True,

@@ -13,8 +13,8 @@ import ballbot_drake.gym_env  # noqa: F401  (registers BallbotRecovery-v0)
 from ballbot_drake.gym_env import ENV_ID, BallbotRecoveryEnv
 from ballbot_drake.params import load_config
 from ballbot_drake.policy import PolicySystem, load_policy, normalize_observation
+from ballbot_drake.policy_file import PolicyFileError
 from ballbot_drake.recovery import EpisodeRunner
-from ballbot_drake.training.policy_io import PolicyFileError
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +94,7 @@ def test_policy_system_output_equals_the_actor(env, tmp_path, random_policy):
     held = system.get_output_port(0).Eval(context)
     # The policy acts in the canonical wedge it was saved with (the env's
     # default): the observation moved in, the action moved back.
-    from ballbot_drake.control.symmetry import CanonicalFrame
+    from ballbot_drake.symmetry import CanonicalFrame
 
     assert policy.residual_wedge_deg == 120.0
     G, moved = CanonicalFrame([90.0, 210.0, 330.0], 120.0).observation(obs)
@@ -129,7 +129,7 @@ def test_gym_and_diagram_rollouts_agree(env, tmp_path, random_policy, runner):
     assert len(gym_tilt) > 50
     # The diagram blends the residual across the wedge's edges (toward a
     # wheel, as here, from the start); the gym env, whose agent holds the
-    # actor, does not (control/symmetry.py).  Without the blend they agree.
+    # actor, does not (symmetry.py).  Without the blend they agree.
     config = copy.deepcopy(env.unwrapped.config)
     config.controller.residual_wedge_blend_deg = 0.0
     compound = EpisodeRunner(config, "compound", policy)

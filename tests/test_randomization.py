@@ -1,4 +1,4 @@
-"""Domain randomisation in training (training/randomized_env.py)."""
+"""Domain randomisation in training (training/ballbot.py)."""
 
 import subprocess
 import sys
@@ -7,8 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ballbot_drake.training.config import DomainRandomization
-from ballbot_drake.training.randomized_env import RandomizedEnv, draw_truths, variant_config
+from ballbot_drake.training.ballbot import (
+    DomainRandomization,
+    RandomizedEnv,
+    draw_truths,
+    variant_config,
+)
 
 
 def _ranges(**kw):

@@ -91,8 +91,9 @@ def test_the_child_acts_like_the_agent_and_drops_acts_past_an_episode_end():
     """act_async / act_wait, as train.async_env uses them on Pendulum-v1."""
     import torch
 
-    from ballbot_drake.training.ddpg import Actor, numpy_actor
-    from ballbot_drake.training.numpy_actor import scale_action
+    from ballbot_drake.actions import scale_action
+    from ballbot_drake.networks import Actor
+    from ballbot_drake.training.numpy_actor import numpy_actor
 
     torch.manual_seed(0)
     actor = numpy_actor(Actor(3, 1, (16, 16), True, None, final_layer_init=None))

@@ -6,9 +6,9 @@ import subprocess
 
 import pytest
 
+from ballbot_drake.maps import file_sha256
 from ballbot_drake.paths import DEFAULT_POLICY, TRAINING_DIR
 from ballbot_drake.policy import load_policy
-from ballbot_drake.sweep import file_sha256
 from ballbot_drake.training.config import load_training_config
 
 META = DEFAULT_POLICY.with_suffix(".json")

@@ -1,4 +1,4 @@
-"""The residual in a canonical wedge (control/symmetry.py): the compound
+"""The residual in a canonical wedge (symmetry.py): the compound
 controller gets the robot's symmetry exactly."""
 
 import math
@@ -6,14 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from ballbot_drake.control.symmetry import (
+from ballbot_drake.params import ConfigError, load_config, validate
+from ballbot_drake.symmetry import (
     CanonicalFrame,
     mirror_line_directions_deg,
     move_observation,
     symmetry_matrices,
     wedge_centres_deg,
 )
-from ballbot_drake.params import ConfigError, load_config, validate
 
 WHEELS = [90.0, 210.0, 330.0]
 
@@ -200,7 +200,7 @@ def test_the_policy_file_records_its_frame(tmp_path, random_policy):
 
     from ballbot_drake.gym_env import BallbotRecoveryEnv
     from ballbot_drake.policy import PolicySystem, load_policy
-    from ballbot_drake.training.policy_io import PolicyFileError, atomic_torch_save
+    from ballbot_drake.policy_file import PolicyFileError, atomic_torch_save
 
     config = load_config()
     config.controller.residual_wedge_deg = 60.0

@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 import torch
 
-from ballbot_drake.training.cli import main
-from ballbot_drake.training.ddpg import Actor
-from ballbot_drake.training.loop import CHECKPOINT, _StopRequest, read_checkpoint
-from ballbot_drake.training.policy_io import save_policy
+from ballbot_drake.cli import main
+from ballbot_drake.networks import Actor
+from ballbot_drake.policy_file import save_policy
+from ballbot_drake.training.checkpoints import CHECKPOINT, read_checkpoint
+from ballbot_drake.training.run import StopRequest as _StopRequest
 
 ROOT = Path(__file__).resolve().parents[1]
 PENDULUM = ROOT / "training" / "configs" / "pendulum.yaml"
@@ -25,10 +26,10 @@ TINY = ["--set", "ddpg.hidden_sizes=[16, 16]", "--set", "ddpg.batch_size=16",
 
 
 def run_cli(*args, cwd=None):
-    """``python -m ballbot_drake.training.cli ARGS`` in a fresh process."""
+    """``python -m ballbot_drake.cli ARGS`` in a fresh process."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
-    return subprocess.run([sys.executable, "-m", "ballbot_drake.training.cli", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "ballbot_drake.cli", *map(str, args)],
                           capture_output=True, text=True, env=env, cwd=cwd or ROOT,
                           timeout=120)
 
@@ -49,7 +50,7 @@ def test_unknown_env_id_is_one_line_exit_2_and_writes_nothing(tmp_path):
 
 def test_train_without_config_picks_the_env_s_default(tmp_path, monkeypatch):
     from ballbot_drake import paths
-    from ballbot_drake.training.cli import DEFAULT_ENV, default_config
+    from ballbot_drake.cli.train import DEFAULT_ENV, default_config
     from ballbot_drake.training.config import TrainingConfig
 
     assert default_config("Pendulum-v1")[0] == PENDULUM

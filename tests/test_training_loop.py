@@ -13,21 +13,17 @@ import numpy as np
 import pytest
 import torch
 
+from ballbot_drake import policy_file as policy_io
 from ballbot_drake.allocator import find_library
 from ballbot_drake.allocator import loaded as loaded_allocator
-from ballbot_drake.training import policy_io
+from ballbot_drake.policy_file import load_policy
+from ballbot_drake.training.checkpoints import CHECKPOINT, read_checkpoint
 from ballbot_drake.training.config import load_training_config
 from ballbot_drake.training.ddpg import DDPG
-from ballbot_drake.training.loop import (
-    CHECKPOINT,
-    TrainingError,
-    eval_episodes,
-    evaluate,
-    make_env,
-    read_checkpoint,
-    train,
-)
-from ballbot_drake.training.policy_io import load_policy
+from ballbot_drake.training.envs import make_env
+from ballbot_drake.training.errors import TrainingError
+from ballbot_drake.training.evaluation import eval_episodes, evaluate
+from ballbot_drake.training.loop import train
 
 PENDULUM = Path(__file__).resolve().parents[1] / "training" / "configs" / "pendulum.yaml"
 

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from ballbot_drake.params import ConfigError
+from ballbot_drake.training.checkpoints import CHECKPOINT, read_checkpoint
 from ballbot_drake.training.config import load_training_config
-from ballbot_drake.training.loop import CHECKPOINT, read_checkpoint, train
+from ballbot_drake.training.loop import train
 from ballbot_drake.training.workers import episode_rng
 
 ROOT = Path(__file__).resolve().parents[1]

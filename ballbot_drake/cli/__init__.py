@@ -19,6 +19,11 @@ One module a command group: ``simulate.py``, ``design.py``, ``diagrams.py``,
 one-line parser and errors, --config, the grid and backend options) is in
 ``common.py``.  They import ``common`` and the library, never each other;
 this module, which puts them together, is imported by none of them.
+The ``run_*`` functions import the library's heavy modules (Drake's
+simulation, PyTorch, matplotlib, the maps) inside themselves, so that
+``ballbot --help`` and a bad option answer in about a second; the
+controllers' names and summaries come from the registry (``controllers``),
+which loads no PyTorch.
 
 Bad input (an unknown option or controller, an impossible tilt, a bad config
 file, a corrupt policy) exits with status 2 and one line on stderr.

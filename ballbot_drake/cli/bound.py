@@ -96,8 +96,8 @@ def run_bound(args) -> int:
         raise UserError("--alpha-step needs --out")
     if 360.0 % args.alpha_step > 1e-9:
         raise UserError(f"--alpha-step must divide 360, got {args.alpha_step:g}")
+    from ..maps import load_map
     from ..plots import plot_bound
-    from ..sweep import load_map
 
     maps = []
     for folder in args.maps:

@@ -10,6 +10,8 @@ import math
 import sys
 from pathlib import Path
 
+from .. import controllers
+
 EXIT_USAGE = 2
 
 
@@ -27,13 +29,13 @@ class UserError(Exception):
 
 def user_errors():
     """The exception types that mean bad input rather than a bug."""
+    from ..cells import CellsError
     from ..params import ConfigError
     from ..recovery import EpisodeInputError
-    from ..sweep import SweepError
 
-    types = [ConfigError, EpisodeInputError, SweepError, UserError, FileNotFoundError]
+    types = [ConfigError, EpisodeInputError, CellsError, UserError, FileNotFoundError]
     try:
-        from ..training.policy_io import PolicyFileError
+        from ..policy_file import PolicyFileError
 
         types.append(PolicyFileError)
     except ImportError:  # pragma: no cover - torch missing
@@ -109,7 +111,7 @@ def add_symmetry_option(p, default: bool = False) -> None:
 
 
 def add_backend_options(p) -> None:
-    from ..sweep import BACKENDS
+    from ..cells import BACKENDS
 
     p.add_argument("--workers", type=workers_arg, default=None,
                    help="parallel workers (default: one a core)")
@@ -122,8 +124,8 @@ def add_backend_options(p) -> None:
 
 
 def grid_from(args):
-    """The sweep.Grid of --alpha-step, --beta-max, --beta-step."""
-    from ..sweep import Grid
+    """The maps.Grid of --alpha-step, --beta-max, --beta-step."""
+    from ..maps import Grid
 
     return Grid(args.alpha_step, args.beta_max, args.beta_step)
 
@@ -134,21 +136,41 @@ def duration_from(args, config) -> float:
 
 
 def backend_from(args) -> dict:
-    """--workers, --backend, --ray-address, --no-progress as sweep.run_map's keywords."""
+    """--workers, --backend, --ray-address, --no-progress as maps.run_map's keywords."""
     return {"workers": args.workers, "backend": args.backend,
             "ray_address": args.ray_address, "progress": not args.no_progress}
+
+
+def add_controller_option(p, default: str = "lqr", what: str = "the controller") -> None:
+    """--controller, its choices and help from the registry (``controllers``)."""
+    choices = controllers.names(cli=True)
+    p.add_argument("--controller", choices=choices, default=default,
+                   help=f"{what}: " + "; ".join(f"{n}: {controllers.get(n).summary}"
+                                                for n in choices)
+                   + " (default: %(default)s)")
+
+
+def controller_policy(controller: str, policy) -> Path | None:
+    """--policy for --controller: the shipped policy by default for a
+    controller that takes one (``policy_path_from``); refused for the others."""
+    if controllers.get(controller).takes_policy:
+        return policy_path_from(policy)
+    if policy is not None:
+        takers = [n for n in controllers.names(cli=True) if controllers.get(n).takes_policy]
+        raise UserError(f"--policy is only used with --controller {' or '.join(takers)}")
+    return None
 
 
 def policy_path_from(policy) -> Path:
     """--policy of the compound controller's maps: the shipped policy without it;
     it must exist."""
+    from ..maps import MapError
     from ..paths import DEFAULT_POLICY
-    from ..sweep import SweepError
 
     policy = DEFAULT_POLICY if policy is None else Path(policy)
     if not policy.is_file():
-        raise SweepError(f"policy file not found: {policy} (train one with `ballbot train`, "
-                         "or pass --policy)")
+        raise MapError(f"policy file not found: {policy} (train one with `ballbot train`, "
+                       "or pass --policy)")
     return policy
 
 

@@ -51,17 +51,17 @@ def add_demo_parser(subparsers) -> None:
 
 
 def representatives(config, grid) -> list[float]:
-    from ..sweep import orbit_representatives
+    from ..maps import orbit_representatives
 
     return sorted(set(orbit_representatives(grid, config.robot.wheel_azimuths_deg).values()))
 
 
 def run_demo(args) -> int:
     from ..allocator import loaded
+    from ..maps import compare_maps, pick_case
     from ..plots import plot_comparison, plot_recovery, plot_time_figures
     from ..policy import load_policy
     from ..recovery import replay_html
-    from ..sweep import compare_maps, pick_case
 
     start = time.perf_counter()
     config = config_from(args)

@@ -1,7 +1,7 @@
 """``ballbot recovery-map`` (the initial tilts one controller recovers from)
 and ``ballbot compare`` (the LQR and the compound controller on one grid).
 
-The maps themselves are ``sweep.run_map`` and ``sweep.compare_maps``; this
+The maps themselves are ``maps.run_map`` and ``maps.compare_maps``; this
 module reads the options and prints the summaries.
 """
 
@@ -11,10 +11,12 @@ from pathlib import Path
 from .common import (
     add_backend_options,
     add_config_option,
+    add_controller_option,
     add_grid_options,
     add_symmetry_option,
     backend_from,
     config_from,
+    controller_policy,
     duration_from,
     grid_from,
     policy_path_from,
@@ -30,9 +32,7 @@ def add_maps_parsers(subparsers) -> None:
                     "beta over (0, beta-max] by beta-step) and write cells.csv, cells.json, "
                     "summary.json and recovery_map.png (the paper's polar figure) into "
                     "--out. An interrupted map resumes from --out/cells.jsonl.")
-    p.add_argument("--controller", choices=("lqr", "compound", "mpc"), default="lqr",
-                   help="the controller to map: lqr, compound (LQR + DDPG residual) or mpc "
-                        "(the constrained MPC) (default: %(default)s)")
+    add_controller_option(p, what="the controller to map")
     p.add_argument("--policy", type=Path,
                    help="policy file for --controller compound (default: the shipped "
                         "training/policies/compound_ddpg.pt)")
@@ -64,12 +64,10 @@ def add_maps_parsers(subparsers) -> None:
 
 
 def run_recovery_map(args) -> int:
-    from ..sweep import make_spec, run_map
+    from ..maps import make_spec, run_map
 
     config = config_from(args)
-    policy = args.policy
-    if args.controller == "compound":
-        policy = policy_path_from(policy)
+    policy = controller_policy(args.controller, args.policy)
     spec = make_spec(config, args.controller, grid_from(args), duration_from(args, config),
                      policy, symmetry=args.symmetry)
     result = run_map(config, spec, args.out, **backend_from(args))
@@ -83,8 +81,8 @@ def run_recovery_map(args) -> int:
 
 
 def run_compare(args) -> int:
+    from ..maps import compare_maps
     from ..plots import plot_comparison
-    from ..sweep import compare_maps
 
     config = config_from(args)
     maps, out = compare_maps(config, grid_from(args), duration_from(args, config),

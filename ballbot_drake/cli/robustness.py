@@ -8,9 +8,10 @@ from .common import (
     UserError,
     add_backend_options,
     add_config_option,
+    add_controller_option,
     backend_from,
     config_from,
-    policy_path_from,
+    controller_policy,
 )
 
 
@@ -29,8 +30,7 @@ def add_robustness_parser(subparsers) -> None:
                     f"and their default values: {names}. Writes robustness.json, "
                     "robustness.csv and robustness.png into --out (with the rows of other "
                     "controllers already there); resumes an interrupted run.")
-    p.add_argument("--controller", choices=("lqr", "compound", "mpc"), default="lqr",
-                   help="the controller (default: %(default)s)")
+    add_controller_option(p)
     p.add_argument("--policy", type=Path,
                    help="policy for --controller compound (default: the shipped one)")
     p.add_argument("--label", help="the controller's name in the rows and the figure "
@@ -65,9 +65,7 @@ def run_robustness(args) -> int:
                             f"{', '.join(PERTURBATIONS)}")
     if args.values is not None and len(names) != 1:
         raise UserError("--values needs exactly one --perturbation")
-    if args.controller != "compound" and args.policy is not None:
-        raise UserError("--policy is only used with --controller compound")
-    policy = policy_path_from(args.policy) if args.controller == "compound" else None
+    policy = controller_policy(args.controller, args.policy)
     plan = {n: (args.values if args.values is not None else PERTURBATIONS[n].values)
             for n in names}
     for name, values in plan.items():  # every value checked before anything runs

@@ -4,7 +4,13 @@ time plot, HTML replay)."""
 import json
 from pathlib import Path
 
-from .common import UserError, add_config_option, config_from, number_arg
+from .common import (
+    add_config_option,
+    add_controller_option,
+    config_from,
+    controller_policy,
+    number_arg,
+)
 
 
 def add_simulate_parser(subparsers) -> None:
@@ -14,11 +20,7 @@ def add_simulate_parser(subparsers) -> None:
                     "and judge the outcome. Writes recovery.png (tilt, wheel speeds and torques "
                     "against time), replay.html (a self-contained Meshcat replay) and "
                     "result.json into --out.")
-    p.add_argument("--controller", choices=("passive", "lqr", "compound", "mpc"),
-                   default="lqr",
-                   help="passive: drives off; lqr: the balance LQR; compound: LQR plus "
-                        "the DDPG residual; mpc: the constrained MPC (config section mpc) "
-                        "(default: %(default)s)")
+    add_controller_option(p)
     p.add_argument("--policy", type=Path,
                    help="policy file for --controller compound (default: the shipped "
                         "training/policies/compound_ddpg.pt)")
@@ -37,34 +39,16 @@ def add_simulate_parser(subparsers) -> None:
     p.set_defaults(func=run_simulate)
 
 
-def compound_policy(controller: str, policy: Path | None):
-    """The loaded policy of --policy for --controller compound (the shipped one
-    without --policy); None for the other controllers, which take no --policy."""
-    from ..paths import DEFAULT_POLICY
-
-    if controller != "compound":
-        if policy is not None:
-            raise UserError("--policy is only used with --controller compound")
-        return None
-    if policy is None:
-        if not DEFAULT_POLICY.is_file():
-            raise UserError(f"the compound controller needs --policy (no shipped policy "
-                            f"at {DEFAULT_POLICY})")
-        policy = DEFAULT_POLICY
-    if not Path(policy).is_file():
-        raise UserError(f"policy file not found: {policy}")
-    from ..policy import load_policy
-
-    return load_policy(policy)
-
-
 def run_simulate(args) -> int:
+    from ..plots import plot_recovery
+    from ..policy import load_policy
     from ..recovery import EpisodeRunner, check_episode_args, replay_html
 
     config = config_from(args)
     duration = config.episode.duration if args.duration is None else args.duration
     check_episode_args(args.controller, args.alpha, args.beta, duration)
-    policy = compound_policy(args.controller, args.policy)
+    path = controller_policy(args.controller, args.policy)
+    policy = None if path is None else load_policy(path)
     html = None
     if args.out is not None and not args.no_replay:
         result, html = replay_html(config, args.controller, args.alpha, args.beta, duration,
@@ -74,8 +58,6 @@ def run_simulate(args) -> int:
         result = runner.run(args.alpha, args.beta, duration)
     summary = result.summary()
     if args.out is not None:
-        from ..plots import plot_recovery
-
         args.out.mkdir(parents=True, exist_ok=True)
         plot_recovery(result, args.out / "recovery.png", horizon=args.plot_horizon)
         if html is not None:

@@ -2,9 +2,10 @@
 run deterministically).
 
 The training itself is ``ballbot_drake.training.loop.train``; this module
-reads the options (a training YAML, --set FIELD=VALUE overrides, --resume)
-and prints the outcome.  ``python -m ballbot_drake.training.cli
-train|evaluate ...`` runs these two commands alone.
+reads the options (a training YAML, --set FIELD=VALUE overrides, --resume,
+--algorithm) and prints the outcome.  The training package, the policy
+file and the envs are imported when a command runs, not at the top (they
+import torch and Drake: heavy for ``ballbot``'s other commands and --help).
 
 Exit codes: 0 done, 2 a problem with the input (config, env id, checkpoint,
 policy file), 130 interrupted by Ctrl-C (after saving a checkpoint).
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_load
 
+from .. import paths
 from ..params import ConfigError
 from .common import workers_arg
 
@@ -30,12 +32,10 @@ DEFAULT_ENV = "BallbotRecovery-v0"  # TrainingConfig's env_id
 def default_config(env_id: str) -> tuple[Path | None, str]:
     """The training YAML ``train`` reads for ``env_id`` when no --config is
     given (None: the TrainingConfig defaults), and a note saying which."""
-    from ..paths import CONFIGS_DIR
-
     name = DEFAULT_CONFIGS.get(env_id)
     if name is None:
         return None, f"no --config: the built-in TrainingConfig defaults for '{env_id}'"
-    path = CONFIGS_DIR / name
+    path = paths.CONFIGS_DIR / name
     if not path.is_file():
         return None, (f"no --config: {path} not found (the package is not in a checkout of "
                       f"the project), so the built-in TrainingConfig defaults for "
@@ -60,6 +60,9 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="total environment steps (train.total_steps)")
     p.add_argument("--out", type=Path, required=True, help="run folder, e.g. runs/NAME")
     p.add_argument("--seed", type=int, help="train.seed")
+    p.add_argument("--algorithm", metavar="NAME",
+                   help="the learning algorithm, a name in training/algorithms.py (the "
+                        "config's algorithm; default ddpg)")
     p.add_argument("--resume", action="store_true",
                    help="continue OUT/checkpoint.pt up to --steps in total")
     p.add_argument("--force", action="store_true",
@@ -120,7 +123,8 @@ def _overrides(args) -> dict:
         except Exception:
             raise ConfigError(f"--set {name}: cannot read {text!r} as a YAML value") from None
         overrides[name.strip()] = value
-    for flag, name in (("env", "env_id"), ("steps", "train.total_steps"),
+    for flag, name in (("env", "env_id"), ("algorithm", "algorithm"),
+                       ("steps", "train.total_steps"),
                        ("seed", "train.seed"), ("eval_every", "train.eval_every"),
                        ("eval_episodes", "train.eval_episodes"),
                        ("checkpoint_every", "train.checkpoint_every"),
@@ -172,19 +176,19 @@ def _evaluation_env_config(args, policy, env_id: str) -> str:
     """The parameter file for evaluating ``policy`` ("" = the defaults):
     --env-config, or the one its training run used (a relative path is
     looked up from here, then from the project's root)."""
-    from ..paths import REPO_ROOT
+    from ..training.ballbot import is_ballbot
     from ..training.errors import TrainingError
 
     if args.env_config is not None:
-        if not env_id.startswith("Ballbot"):
+        if not is_ballbot(env_id):
             raise TrainingError(f"--env-config is for the Ballbot environments, not '{env_id}'")
         if not args.env_config.is_file():
             raise TrainingError(f"--env-config: no such file: {args.env_config}")
         return str(args.env_config)
     trained = (policy.metadata.get("config") or {}).get("env_config") or ""
-    if not trained or not env_id.startswith("Ballbot"):
+    if not trained or not is_ballbot(env_id):
         return ""
-    for candidate in (Path(trained), REPO_ROOT / trained):
+    for candidate in (Path(trained), paths.REPO_ROOT / trained):
         if candidate.is_file():
             return str(candidate)
     raise TrainingError(f"the policy was trained with env_config {trained}, which is not "
@@ -194,8 +198,8 @@ def _evaluation_env_config(args, policy, env_id: str) -> str:
 def _check_policy_frame(env, policy) -> None:
     """A Ballbot policy acts in the frame it was trained in (its file says)."""
     from ..policy import canonical_frame
+    from ..policy_file import PolicyFileError
     from ..training.envs import env_attr
-    from ..training.policy_io import PolicyFileError
 
     config = env_attr(env, "config")
     if config is None or not hasattr(config, "controller"):
@@ -211,10 +215,10 @@ def _check_policy_frame(env, policy) -> None:
 
 
 def run_evaluate(args) -> int:
+    from ..policy_file import PolicyFileError, load_policy
     from ..training.envs import make_env
     from ..training.errors import TrainingError
     from ..training.evaluation import evaluate
-    from ..training.policy_io import PolicyFileError, load_policy
 
     if args.episodes < 1:
         return _error("evaluate", f"--episodes must be at least 1, got {args.episodes}")

@@ -1,20 +1,35 @@
-"""DDPG for ballbot-drake: a general DDPG over gymnasium Box environments.
+"""Off-policy learning for ballbot-drake, over gymnasium Box environments:
+DDPG, and any algorithm written to the same protocol.
 
 Modules, read in this order:
 
-- config.py       DDPGConfig, TrainConfig, TrainingConfig; load_training_config(path)
-- noise.py        Gaussian and Ornstein-Uhlenbeck exploration noise
-- replay.py       the replay buffer
-- ddpg.py         Actor, Critic, soft_update, the DDPG agent
-- loop.py         train(config, run_dir): the training loop, top to bottom; it uses
-  - envs.py         make_env, the training and evaluation environments
-  - evaluation.py   the fixed evaluation set, evaluate -> EvalResult
-  - logs.py         progress.csv, episodes.csv, tensorboard/, learning_curve.png
-  - checkpoints.py  checkpoint.pt (save, load, resume), policy.pt and best_policy.pt
-  - errors.py       TrainingError
-- policy_io.py    save_policy, load_policy -> Policy (the saved-policy file)
-- cli.py          ``python -m ballbot_drake.training.cli``: the ``train`` and ``evaluate``
-                  subcommands (ballbot_drake/cli/train.py) alone
+- config.py          TrainingConfig (algorithm, ddpg: DDPGConfig, train: TrainConfig, ...);
+                     load_training_config(path)
+- off_policy.py      OffPolicyAlgorithm: what the loops, checkpoints and policy
+                     files call an algorithm by (act, update, state_dict, ...)
+- ddpg.py            DDPG, an OffPolicyAlgorithm
+- algorithms.py      ALGORITHMS: name (the config's ``algorithm``) -> class
+- noise.py           Gaussian and Ornstein-Uhlenbeck exploration noise; the warm-up
+- replay.py          the replay buffer
+- loop.py            train(config, run_dir): the run, top to bottom; it uses
+  - envs.py            make_env, the training and evaluation environments
+  - run.py             Run: what the step loops share (evaluation, checkpoints, logs,
+                       the updates' credit, Ctrl-C)
+  - sync_loop.py       the step loop in the loop's own env
+  - pipelined_loop.py  train.async_env: the env stepped (and acting) in its process
+  - worker_loop.py     train.env_workers: rounds over N env workers (workers.py)
+  - evaluation.py      the fixed evaluation set, evaluate -> EvalResult
+  - logs.py            progress.csv, episodes.csv, tensorboard/, learning_curve.png
+  - checkpoints.py     checkpoint.pt (save, load, resume), RunState
+  - policy_io.py       policy.pt, best_policy.pt, actors/ (PolicyWriter)
+  - errors.py          TrainingError
+- ballbot.py         what the Ballbot envs add: registration, env_config, domain
+                     randomisation, the canonical wedge's blend, symmetry augmentation
+
+The networks (``ballbot_drake/networks.py``) and the saved-policy format
+(``ballbot_drake/policy_file.py``) are the core's: ``PolicySystem`` loads
+policies without this package.  The ``train`` and ``evaluate`` commands are
+``ballbot_drake/cli/train.py``.
 
 Speed options (paper_fast.yaml), the same algorithm:
 

@@ -1,6 +1,6 @@
-"""What a run keeps on disk to resume and to be used: checkpoint.pt (save,
-load, the checks before a resume) and the policy files (policy.pt and
-best_policy.pt, each with its .json).
+"""What a run keeps on disk to resume: checkpoint.pt (save, load, the checks
+before a resume) and the loop's counters (``RunState``); the policy files are
+``policy_io``'s.
 
 A checkpoint is a ``torch.save`` of a plain dict (``torch.load(...,
 weights_only=True)`` reads it): format, version, the TrainingConfig, the
@@ -11,10 +11,8 @@ writing keeps the previous file whole.
 """
 
 import dataclasses
-import json
 import random
 import shutil
-import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,11 +21,11 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from ballbot_drake.allocator import loaded as loaded_allocator
 from ballbot_drake.params import ConfigError
+from ballbot_drake.policy_file import atomic_torch_save
+from ballbot_drake.training.algorithms import algorithm_class
 from ballbot_drake.training.config import TrainingConfig, config_from_dict, config_to_dict
 from ballbot_drake.training.errors import TrainingError
-from ballbot_drake.training.policy_io import atomic_torch_save, atomic_write, save_policy
 from ballbot_drake.typed_yaml import short_error
 
 CHECKPOINT = "checkpoint.pt"
@@ -37,10 +35,6 @@ ACTORS_DIR = "actors"  # train.keep_evaluated_actors: every evaluated actor
 # What --force removes from a run folder before a new run (the logs are
 # rewritten; tensorboard/ and ACTORS_DIR go too).
 RUN_FILES = (CHECKPOINT, "policy.pt", "policy.json", "best_policy.pt", "best_policy.json")
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    atomic_write(path, lambda f: f.write(data))
 
 
 # --------------------------------------------------------------------------
@@ -164,18 +158,24 @@ def checkpoint_config(run_dir) -> TrainingConfig:
 
 
 def check_resume_config(config: TrainingConfig, saved: TrainingConfig) -> None:
-    """What defines the run (env, agent, seeds) must not change on resume."""
+    """What defines the run (env, algorithm and its hyper-parameters, seeds)
+    must not change on resume."""
     if config.env_id != saved.env_id:
         raise TrainingError(f"--resume: env '{config.env_id}' differs from the checkpoint's "
                             f"'{saved.env_id}'")
     if config.env_config != saved.env_config:
         raise TrainingError(f"--resume: env_config '{config.env_config}' differs from the "
                             f"checkpoint's '{saved.env_config}'")
-    for f in dataclasses.fields(saved.ddpg):
-        new, old = getattr(config.ddpg, f.name), getattr(saved.ddpg, f.name)
+    if config.algorithm != saved.algorithm:
+        raise TrainingError(f"--resume: algorithm '{config.algorithm}' differs from the "
+                            f"checkpoint's '{saved.algorithm}'")
+    section = algorithm_class(saved.algorithm).config_section
+    for f in dataclasses.fields(getattr(saved, section)):
+        new = getattr(getattr(config, section), f.name)
+        old = getattr(getattr(saved, section), f.name)
         if new != old:
-            raise TrainingError(f"--resume: ddpg.{f.name} is {new!r}, the checkpoint's is "
-                                f"{old!r}; a resumed run keeps the agent's settings")
+            raise TrainingError(f"--resume: {section}.{f.name} is {new!r}, the checkpoint's "
+                                f"is {old!r}; a resumed run keeps the agent's settings")
     for name in ("seed", "eval_seed"):
         new, old = getattr(config.train, name), getattr(saved.train, name)
         if new != old:
@@ -208,48 +208,3 @@ def clear_run_dir(run_dir: Path) -> None:
             (run_dir / name).unlink(missing_ok=True)
         shutil.rmtree(run_dir / "tensorboard", ignore_errors=True)
         shutil.rmtree(run_dir / ACTORS_DIR, ignore_errors=True)
-
-
-# --------------------------------------------------------------------------
-# Policy files
-
-
-def git_commit() -> str | None:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
-                             capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    commit = out.stdout.strip()
-    return commit if out.returncode == 0 and commit else None
-
-
-class PolicyWriter:
-    """STEM.pt (the actor) and STEM.json (how it came about) in the run folder."""
-
-    def __init__(self, run_dir: Path, config: TrainingConfig, env: gym.Env):
-        self.run_dir, self.config, self.env = run_dir, config, env
-        self.git_commit = git_commit()
-        # The malloc the training env's simulation actually ran with (its process's).
-        self.env_allocator = getattr(env, "allocator", None) or loaded_allocator()
-        # The canonical wedge the policy learns in (the Ballbot envs' option).
-        self.residual_wedge_deg = None
-        if config.env_id.startswith("Ballbot"):
-            from ballbot_drake.params import load_config
-
-            self.residual_wedge_deg = load_config(
-                config.env_config or None).controller.residual_wedge_deg
-
-    def write(self, stem: str, agent, state: RunState, **extra) -> Path:
-        """STEM may name a subfolder of the run folder (made where missing)."""
-        config = self.config
-        (self.run_dir / stem).parent.mkdir(parents=True, exist_ok=True)
-        meta = {"env_id": config.env_id, "config": config_to_dict(config),
-                "seed": config.train.seed, "steps": state.step,
-                "episodes": state.episodes_done, "wall_time": round(state.wall_time(), 3),
-                "env_allocator": self.env_allocator, **extra, "git_commit": self.git_commit}
-        path = save_policy(self.run_dir / f"{stem}.pt", agent, self.env, meta,
-                           residual_wedge_deg=self.residual_wedge_deg)
-        atomic_write_bytes(self.run_dir / f"{stem}.json",
-                           (json.dumps(meta, indent=2, allow_nan=True) + "\n").encode())
-        return path

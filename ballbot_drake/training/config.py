@@ -1,10 +1,15 @@
-"""Hyperparameters of DDPG and of a training run, typed, loaded from YAML.
+"""Hyperparameters of the learning algorithm and of a training run, typed,
+loaded from YAML.
 
-A training YAML file has three parts::
+A training YAML file has these parts::
 
     env_id: BallbotRecovery-v0   # the default environment (``--env`` overrides)
-    ddpg:   {...}                # DDPGConfig: the agent
+    algorithm: ddpg              # optional (default ddpg): training/algorithms.py
+    ddpg:   {...}                # DDPGConfig: DDPG's hyper-parameters
     train:  {...}                # TrainConfig: steps, evaluation, checkpoints, seed
+
+and, for the Ballbot envs, ``env_config`` and ``domain_randomization``
+(training/ballbot.py).
 
 ``load_training_config(path, overrides)`` returns the defaults overridden by
 the file and then by ``overrides`` (a ``{"ddpg.tau": 0.01}`` mapping, as the
@@ -25,6 +30,8 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
 from ballbot_drake.allocator import ALLOCATORS
+from ballbot_drake.training.algorithms import ALGORITHMS
+from ballbot_drake.training.ballbot import DR_FACTORS, DomainRandomization, is_ballbot
 from ballbot_drake.typed_yaml import (
     ConfigError,
     check_tree,
@@ -80,9 +87,10 @@ class DDPGConfig:
     # (the env's ``augment_batch``; BallbotRecovery-v0: its three wheels'
     # rotations and mirrors).  Not in the paper: an extension.
     symmetry_augmentation: bool = False
-    # torch's fused Adam: the same algorithm, a single kernel (about 4x
-    # faster steps on these small networks); rounding differs in the last
-    # bits, so runs are not bit-for-bit those of the default Adam.
+    # torch's fused Adam: the same algorithm, a single kernel (faster
+    # steps on these small networks, docs/training.md "Speed options");
+    # rounding differs in the last bits, so runs are not bit-for-bit those
+    # of the default Adam.
     fused_adam: bool = False
     # The update's gradients by a written-out backward pass instead of
     # autograd (training/explicit_backward.py): the same update, the same
@@ -144,35 +152,15 @@ class TrainConfig:
 
 
 @dataclass
-class DomainRandomization:
-    """Train on robots that differ from the model (``config.truth``): before
-    training, ``variants`` robots are drawn, each factor and noise uniform in
-    its [low, high] (from ``seed``); each episode runs on one of them, picked
-    with the episode's seed.  ``variants`` 0 is off: the paper's setting."""
-
-    variants: int = 0
-    seed: int = 0
-    body_mass: list[float] = field(default_factory=lambda: [1.0, 1.0])  # factors
-    com_height: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    body_inertia: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    floor_friction: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    roller_friction: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    current_limit: list[float] = field(default_factory=lambda: [1.0, 1.0])
-    tilt_noise_deg: list[float] = field(default_factory=lambda: [0.0, 0.0])  # sigma
-    delay_steps: list[int] = field(default_factory=lambda: [0, 0])  # plant steps
-
-
-DR_FACTORS = ("body_mass", "com_height", "body_inertia", "floor_friction", "roller_friction",
-              "current_limit")
-
-
-@dataclass
 class TrainingConfig:
     env_id: str = "BallbotRecovery-v0"
     # A YAML file of the project's parameters (ballbot_drake/params.py) for
     # the Ballbot envs, passed as gym.make(env_id, config=...); "" is the
     # defaults.
     env_config: str = ""
+    # The learning algorithm, a name in training/algorithms.py; its
+    # hyper-parameters are the section its class names ("ddpg" for ddpg).
+    algorithm: str = "ddpg"
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     domain_randomization: DomainRandomization = field(default_factory=DomainRandomization)
@@ -298,6 +286,8 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
              f"must be a non-empty environment id, got {config.env_id!r}")
     _require(config.env_config == "" or Path(config.env_config).is_file(), "env_config",
              f"must name an existing YAML file (or be empty), got {config.env_config!r}")
+    _require(config.algorithm in ALGORITHMS, "algorithm",
+             f"must be one of {tuple(ALGORITHMS)}, got {config.algorithm!r}")
 
     dr = config.domain_randomization
     _require(isinstance(dr.variants, int) and 0 <= dr.variants <= 64,
@@ -310,7 +300,7 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
         _require(low_ok, f"domain_randomization.{name}",
                  f"must be {'positive' if name in DR_FACTORS else 'non-negative'}, "
                  f"got {lo_hi!r}")
-    _require(dr.variants == 0 or config.env_id.startswith("Ballbot"),
+    _require(dr.variants == 0 or is_ballbot(config.env_id),
              "domain_randomization.variants", "randomises the Ballbot environments only")
 
     _require(len(d.hidden_sizes) >= 1 and all(n >= 1 for n in d.hidden_sizes),
@@ -368,6 +358,6 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
                                    and t.env_workers == 0), "ddpg.wedge_blend",
              "acts in the loop's own env only, with autograd: not with ddpg.explicit_backward, "
              "train.async_env or train.env_workers")
-    _require(not d.wedge_blend or config.env_id.startswith("Ballbot"), "ddpg.wedge_blend",
+    _require(not d.wedge_blend or is_ballbot(config.env_id), "ddpg.wedge_blend",
              "is for the Ballbot environments (their canonical wedge)")
     return config

@@ -1,14 +1,18 @@
 """The environments of a training run: ``make_env`` (gymnasium.make with clear
 errors for what DDPG cannot use, optionally in a child process) and the
-training and evaluation pair ``train`` builds from a TrainingConfig."""
+training and evaluation pair ``train`` builds from a TrainingConfig.  What
+the Ballbot envs need besides (registration, env_config, domain
+randomisation) is training/ballbot.py's."""
 
 import gymnasium as gym
 import numpy as np
 
 from ballbot_drake.params import ConfigError, load_config
+from ballbot_drake.training.ballbot import env_kwargs, import_envs, training_env_factory
 from ballbot_drake.training.config import TrainingConfig
 from ballbot_drake.training.errors import TrainingError
 from ballbot_drake.training.remote_env import SubprocessEnv, allowed_cpus
+from ballbot_drake.training.workers import EnvPool
 from ballbot_drake.typed_yaml import short_error
 
 
@@ -21,18 +25,8 @@ def make_env(env_id: str, env_config: str = "", remote: bool = False,
     ``train.async_env``), kept on CPU ``cpu`` if given, with malloc
     ``allocator`` (``train.env_allocator``).
     """
-    kwargs = {}
-    if env_config:
-        if not env_id.startswith("Ballbot"):
-            raise TrainingError(f"env_config is for the Ballbot environments, not '{env_id}'")
-        kwargs["config"] = env_config
-    if env_id.startswith("Ballbot"):
-        try:
-            import ballbot_drake.gym_env  # noqa: F401  (registers the Ballbot envs)
-        except Exception as err:
-            raise TrainingError(
-                f"environment '{env_id}' needs ballbot_drake.gym_env, which failed to "
-                f"import ({type(err).__name__}: {short_error(err)})") from None
+    kwargs = env_kwargs(env_id, env_config)
+    import_envs(env_id)
     try:
         if remote:
             gym.spec(env_id)  # an unknown id fails here, before a process starts
@@ -84,8 +78,6 @@ def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]
     """
     t = config.train
     if t.env_workers > 0:  # N workers, each in its process or Ray actor
-        from ballbot_drake.training.workers import EnvPool
-
         try:
             pool = EnvPool(config)
         except RuntimeError as err:  # a worker could not build its env
@@ -95,11 +87,9 @@ def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]
     cpus = sorted(allowed_cpus()) if t.async_env and t.pin_cpus else []
     env_cpu, loop_cpu = (cpus[-1], cpus[0]) if len(cpus) >= 2 else (None, None)
     if config.domain_randomization.variants > 0:
-        # Training on randomised robots (training/randomized_env.py); the
+        # Training on randomised robots (training/ballbot.py); the
         # evaluation stays on the nominal one.
-        from ballbot_drake.training.workers import env_factory
-
-        factory, kwargs = env_factory(config)
+        factory, kwargs = training_env_factory(config)
         if t.async_env:
             env = SubprocessEnv(factory, cpu=env_cpu, allocator=t.env_allocator, **kwargs)
         else:
@@ -111,13 +101,3 @@ def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]
     eval_env = make_env(config.env_id, config.env_config)
     return env, eval_env, loop_cpu
 
-
-def symmetry_augmentation(config: TrainingConfig, env: gym.Env):
-    """The env's ``augment_batch`` for ``ddpg.symmetry_augmentation`` (None when off)."""
-    if not config.ddpg.symmetry_augmentation:
-        return None
-    augment = env_attr(env, "augment_batch")
-    if augment is None:
-        raise TrainingError(f"ddpg.symmetry_augmentation: environment '{config.env_id}' "
-                            "offers no augment_batch")
-    return augment

@@ -14,16 +14,13 @@ a graph; Adam runs through torch's functional ``adam`` on the optimiser's
 own state tensors.  The same kernels on the same numbers in the same order
 (down to the L2 term's, ``(2 W) (0.5 critic_l2)``) give autograd's results
 bit for bit: tests/test_ddpg.py compares every parameter and optimiser
-state after several updates for four network layouts, and a 2,000-step
-paper_fast.yaml run gave the same checkpoint with and without this option.
+state after several updates for four network layouts.
 
 Why: with ``train.async_env`` the learner runs beside the simulation on a
-two-CPU machine, where work on one CPU slows the other (paired runs here:
-the env process 5-17 % faster without the updates, noisy), and the updates
-should leave the learner time to spare.  One update of SB3's layout (no
-layer norm) with fused Adam: 1.44-1.62 ms with autograd, 0.67-0.87 ms here;
-with paper.yaml's layer norm 1.83-2.14 ms and 0.97-1.20 ms
-(benchmarks/train_speed.py prints them).
+two-CPU machine, where work on one CPU slows the other, and the updates
+should leave the learner time to spare; here an update takes about half
+autograd's time (docs/training.md, "Speed options"; benchmarks/train_speed.py
+prints both).
 
 For a hidden layer z = x W^T + b, y = LN(z) (or y = z), h = relu(y), from
 dL/dh: dL/dy = dL/dh [h > 0]; dL/dz by the LayerNorm backward; dL/dW =

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ballbot_drake.training.checkpoints import atomic_write_bytes
+from ballbot_drake.policy_file import atomic_write_bytes
 
 PROGRESS_FIELDS = ["step", "episodes", "wall_time", "steps_per_s", "eval_mean_return",
                    "eval_std_return", "eval_recovered_fraction", "eval_nonfinite_episodes",
@@ -54,7 +54,7 @@ class TensorBoard:
 
     def __init__(self, log_dir: Path):
         try:
-            from torch.utils.tensorboard import SummaryWriter
+            from torch.utils.tensorboard import SummaryWriter  # (optional)
             self.writer = SummaryWriter(str(log_dir))
         except Exception:  # tensorboard not installed: skip silently
             self.writer = None
@@ -146,7 +146,7 @@ def is_number(value) -> bool:
 def plot_learning_curve(path: Path, episode_rows: list[dict], progress_rows: list[dict],
                         title: str = "") -> None:
     """Training returns (with a moving average) and evaluation mean +- std."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # (heavy)
     from matplotlib.figure import Figure
 
     has_rec = any(is_number(r.get("eval_recovered_fraction")) for r in progress_rows)

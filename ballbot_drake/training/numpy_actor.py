@@ -2,18 +2,15 @@
 
 ``train.async_env`` runs the simulation in a child process that computes each
 action itself (``remote_env``).  There, right after a simulation step, with
-the caches cold, torch's forward pass of the 64 x 64 actor took 0.19 ms and
-this one under 0.1 ms, out of about 3 ms a step (and acting needs no
-torch).  ``ddpg.numpy_actor`` makes one from an ``Actor``; they agree to
-float32 rounding (tests/test_ddpg.py).
+the caches cold, this forward pass is faster than torch's for the paper's
+small actor (docs/training.md, "Speed options"), and acting needs no torch.
+``numpy_actor`` makes one from an ``Actor``; they agree to float32 rounding
+(tests/test_ddpg.py).
+
+NumPy only: the env's process imports this module (and not torch).
 """
 
 import numpy as np
-
-
-def scale_action(unit_action: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """[-1, 1] -> [low, high]."""
-    return low + 0.5 * (np.asarray(unit_action) + 1.0) * (high - low)
 
 
 class NumpyActor:
@@ -45,6 +42,23 @@ class NumpyActor:
         return np.tanh(w @ x + b).astype(np.float64)
 
     def act_unit(self, obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-        """As ``DDPG.act_unit``: the action plus the noise, clipped to [-1, 1]."""
+        """As ``OffPolicyAlgorithm.act_unit``: the action plus the noise, clipped
+        to [-1, 1]."""
         action = self(obs)
         return action if noise is None else np.clip(action + noise, -1.0, 1.0)
+
+
+def numpy_actor(actor) -> NumpyActor:
+    """A NumPy copy of an ``Actor`` (``ballbot_drake.networks``), to act in
+    another process (see remote_env)."""
+    def array(tensor):
+        return tensor.detach().numpy().copy()
+
+    hidden = []
+    for linear, norm in zip(actor.body.linears, actor.body.norms):
+        if actor.layer_norm:
+            hidden.append((array(linear.weight), array(linear.bias), array(norm.weight),
+                           array(norm.bias), norm.eps))
+        else:
+            hidden.append((array(linear.weight), array(linear.bias), None, None, 0.0))
+    return NumpyActor(hidden, (array(actor.out.weight), array(actor.out.bias)), actor.obs_clip)

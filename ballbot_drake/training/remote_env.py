@@ -20,20 +20,19 @@ streams stay those of the sequential loop.  Everything stays deterministic.
 The child builds the env from its id and keyword arguments (a built Drake
 env cannot be pickled); the parent keeps a copy of the spaces and asks the
 child for anything else (``get_attr``).  Both sides poll the pipe briefly
-before blocking on it (``SPIN_S``).  Measured (benchmarks/train_speed.py's
-async case): with the parent acting, the simulator waited a median 0.3-0.4
-ms between steps (pipe round trip, replay insert, the actor); acting in the
-child, 0.07 ms, plus the NumPy actor's 0.1 ms.  A shared-memory mailbox in
-place of the pipe was tried before that and measured no faster.
+before blocking on it (``SPIN_S``).  The child acts itself because a round
+trip to the learner costs the simulator more than the actor does
+(docs/training.md, "Speed options", has the timings).
 
 The child may run with another malloc (``allocator``, from
-``train.env_allocator``): Drake's contact step allocates a lot, and with
-tcmalloc it runs 20-30 % faster (``ballbot_drake/allocator.py``).
+``train.env_allocator``): Drake's contact step allocates a lot
+(``ballbot_drake/allocator.py``; docs/time_step.md, "A faster malloc").
 """
 
 import multiprocessing as mp
 import os
 import pickle
+import signal
 import time
 import traceback
 import weakref
@@ -41,8 +40,8 @@ import weakref
 import gymnasium as gym
 import numpy as np
 
+from ballbot_drake.actions import scale_action
 from ballbot_drake.allocator import check_name, loaded, preloaded
-from ballbot_drake.training.numpy_actor import scale_action
 
 # Waking a process blocked on a pipe costs a few hundred microseconds on
 # virtual machines (more when the host is busy), as much as a tenth of a
@@ -67,8 +66,12 @@ def build_env(env_id, kwargs: dict):
     (a picklable factory, e.g. ``RandomizedEnv``, which has no gym id)."""
     if callable(env_id):
         return env_id(**kwargs)
-    if env_id.startswith("Ballbot"):
-        import ballbot_drake.gym_env  # noqa: F401  (registers the Ballbot envs)
+    if env_id not in gym.registry:  # the Ballbot envs register when gym_env is imported
+        # (imported here: training/ballbot.py imports torch, which the env's
+        # process, that imports this module, does not need for other envs)
+        from ballbot_drake.training.ballbot import import_envs
+
+        import_envs(env_id)
     return gym.make(env_id, **kwargs)
 
 
@@ -82,7 +85,7 @@ class EnvHost:
     def __init__(self, env_id, kwargs: dict):
         self.env = build_env(env_id, kwargs)
         self.actor = None  # a NumpyActor, sent with act
-        # as DDPG scales actions
+        # as the algorithms scale actions (OffPolicyAlgorithm.scale_action)
         self.low = np.asarray(self.env.action_space.low, dtype=np.float64)
         self.high = np.asarray(self.env.action_space.high, dtype=np.float64)
         self.obs, self.done = None, True  # the latest observation; whether its episode ended
@@ -120,8 +123,6 @@ class EnvHost:
 
 def _worker(conn, env_id, kwargs: dict, cpu: int | None = None,
             spin_s: float = SPIN_S) -> None:
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     try:
         if cpu is not None:
@@ -272,7 +273,7 @@ class SubprocessEnv:
         """Queues one step for the child, which first keeps ``actor`` (a
         ``NumpyActor``) if given, then steps with ``unit_action`` (in [-1, 1])
         if given, else with its actor's action on its latest observation plus
-        ``noise``; the action is scaled to the action space as ``DDPG`` does.
+        ``noise``; the action is scaled to the action space as the algorithms do.
         Sent ahead of an episode's end, it is dropped (see the module's
         docstring)."""
         if self._episode_over:

@@ -7,10 +7,10 @@ Each worker acts itself, with the NumPy copy of the actor the loop sends it
 when the weights change (as ``train.async_env`` does for one env), so a
 worker goes from one step to the next without a round trip to the learner.
 
-The loop (``loop._train_rounds``) collects in rounds: every worker has one
-step in flight (and ``loop.SEND_AHEAD`` more queued); the learner does the updates
-for the round's steps meanwhile, then takes the workers' transitions in
-worker order into the one replay buffer.  Nothing depends on which worker
+The loop (``worker_loop``) collects in rounds: every worker has one step
+in flight (and ``worker_loop.SEND_AHEAD`` more queued); the learner does
+the updates for the round's steps meanwhile, then takes the workers'
+transitions in worker order into the one replay buffer.  Nothing depends on which worker
 answers first, so a run is reproducible from its seed for any N.
 
 Each episode has its own random stream, drawn from the run's seed and the
@@ -32,12 +32,12 @@ worker (the next seeds).  The transitions already stored are kept.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
+from ballbot_drake.cells import CellsError, start_ray
+from ballbot_drake.training.ballbot import training_env_factory
 from ballbot_drake.training.errors import TrainingError
-from ballbot_drake.training.noise import make_noise, plan_action
+from ballbot_drake.training.noise import plan_action
 from ballbot_drake.training.remote_env import SPIN_S, EnvHost, SubprocessEnv, allowed_cpus
 
 
@@ -46,19 +46,6 @@ def episode_rng(seed: int, episode: int) -> np.random.Generator:
     episode-th child of the third child of SeedSequence(seed) (the loop's
     replay buffer and noise streams are its first two)."""
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2, episode)))
-
-
-def env_factory(config):
-    """(env id or factory, keyword arguments) for the training env of ``config``
-    (a TrainingConfig): the gymnasium id, or ``RandomizedEnv`` under domain
-    randomisation."""
-    if config.domain_randomization.variants > 0:
-        from ballbot_drake.training.randomized_env import RandomizedEnv
-
-        return functools.partial(RandomizedEnv, config.domain_randomization), {
-            "config": config.env_config or None}
-    kwargs = {"config": config.env_config} if config.env_config else {}
-    return config.env_id, kwargs
 
 
 class _RayEnvActor:
@@ -89,7 +76,7 @@ class RayEnv:
     next reset, as in the child process."""
 
     def __init__(self, env_id, kwargs: dict):
-        import ray
+        import ray  # (optional: pip install '.[ray]')
 
         self._ray = ray
         self._actor = ray.remote(num_cpus=1)(_RayEnvActor).remote(env_id, kwargs)
@@ -140,7 +127,7 @@ class EnvPool:
     def __init__(self, config):
         t = config.train
         n, backend = t.env_workers, t.backend  # checked by validate_training_config
-        env_id, kwargs = env_factory(config)
+        env_id, kwargs = training_env_factory(config)
         self.workers: list = []
         self.loop_cpu = None  # the CPU the loop keeps to (None: any)
         self.loop_turns = []  # the CPUs it takes in turn, a round each (empty: not so)
@@ -175,14 +162,12 @@ class EnvPool:
 
     def _start_ray(self, n: int, address: str) -> None:
         try:
-            import ray  # noqa: F401
+            import ray  # noqa: F401  (optional: pip install '.[ray]')
         except ImportError:
             raise TrainingError("train.backend ray needs Ray: pip install '.[ray]'") from None
-        from ballbot_drake.sweep import SweepError, start_ray
-
         try:
             self._ray_started = start_ray(n, address or None)
-        except SweepError as err:
+        except CellsError as err:
             raise TrainingError(str(err)) from None
 
     def __len__(self) -> int:
@@ -201,7 +186,7 @@ class EnvPool:
                 pass
         self.workers = []
         if self._ray_started:
-            import ray
+            import ray  # (optional; imported here only when this pool started it)
 
             ray.shutdown()
             self._ray_started = False
@@ -224,9 +209,7 @@ class Lane:
         """Resets the worker for episode ``episode`` (reset seed ``seed + episode``)."""
         self.obs, _ = self.worker.reset(seed=seed + episode)
         self.rng = episode_rng(seed, episode)
-        d = agent.config
-        self.noise = make_noise(d.noise_type, agent.act_dim, d.noise_sigma, d.noise_theta,
-                                d.noise_dt, self.rng)
+        self.noise = agent.make_noise(self.rng)
         self.need_reset, self.in_flight = False, 0
         self.ep_return, self.ep_length = 0.0, 0
 

@@ -1,24 +1,11 @@
-"""What the real robot adds to the model: sensor noise, loop delay, pushes.
-
-All three act on the truth side of the diagram (``params.TruthParams``); the
-controllers never read their settings.
-
-- ``NoisySensors``: Gaussian noise on what the estimator reports (tilt, tilt
-  rate, ball velocity) and on the measured wheel speeds, drawn once per
-  balance period from a seeded generator (re-seeded when an episode starts,
-  so the same episode gets the same noise).
-- the delay: Drake's ``DiscreteTimeDelay`` on the drives' targets, a whole
-  number of plant steps (``diagram.py``).
-- ``Push``: a horizontal force on the body's centre of mass, impulse / duration
-  for ``push_duration_s`` from ``push_time_s`` (an ``ExternallyAppliedSpatialForce``).
-"""
+"""Sensor noise: Gaussian noise on what the estimator reports (tilt, tilt
+rate, ball velocity) and on the measured wheel speeds, drawn once per
+balance period from a seeded generator (re-seeded when an episode starts,
+so the same episode gets the same noise)."""
 
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from ..params import TruthParams
@@ -75,28 +62,16 @@ class NoisySensors(LeafSystem):
             state.get_mutable_discrete_state(index).set_value(value)
 
 
-class Push(LeafSystem):
-    """Output "spatial_forces": the push on ``body`` (a list of one
-    ExternallyAppliedSpatialForce, empty outside the push).  ``set_direction``
-    turns it (the robustness study pushes toward each episode's alpha)."""
 
-    def __init__(self, truth: TruthParams, body):
-        super().__init__()
-        self._magnitude = truth.push_impulse / truth.push_duration_s
-        self._start, self._end = truth.push_time_s, truth.push_time_s + truth.push_duration_s
-        self._force = ExternallyAppliedSpatialForce()
-        self._force.body_index = body.index()
-        self._force.p_BoBq_B = body.default_com()
-        self.set_direction(truth.push_direction_deg)
-        self.DeclareAbstractOutputPort(
-            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc)
 
-    def set_direction(self, direction_deg: float) -> None:
-        a = math.radians(direction_deg)
-        self._force.F_Bq_W = SpatialForce(
-            np.zeros(3), self._magnitude * np.array([math.cos(a), math.sin(a), 0.0]))
-
-    def _calc(self, context, output):
-        t = context.get_time()
-        output.set_value([self._force] if self._start <= t < self._end else [])
+def add_sensors(builder, config, ports: dict) -> dict:
+    """``ports`` (output ports by name: "planar_state", "observation",
+    "wheel_speed") through ``NoisySensors`` when ``config.truth`` has sensor
+    noise; the same ports otherwise."""
+    if not has_noise(config.truth):
+        return ports
+    noise = builder.AddNamedSystem("sensor_noise", NoisySensors(
+        config.truth, config.controller.period, config.robot.ball_radius))
+    for name, port in ports.items():
+        builder.Connect(port, noise.GetInputPort(name))
+    return {name: noise.GetOutputPort(name) for name in ports}

@@ -39,6 +39,21 @@ __all__ = ["CanonicalFrame", "direction_orbit", "is_wedge_centre", "move_observa
            "symmetry_matrices", "three_wheels_120_apart", "wedge_centres_deg"]
 
 
+def plant_symmetry_refusal(config) -> str | None:
+    """Why the plant of ``config`` (a ``params.Config``) need not have the
+    group (None: it has it): the wheels must be three 120 degrees apart and
+    the ball's contact mesh turned to match them (or point contact)."""
+    azimuths = list(config.robot.wheel_azimuths_deg)
+    if not three_wheels_120_apart(azimuths):
+        return f"the wheels are not three 120 deg apart ({azimuths})"
+    contact = config.contact
+    if contact.ball_floor_contact == "compliant_floor" or (
+            contact.ball_floor_contact == "compliant_ball" and not contact.ball_mesh_diagonal_up):
+        return ("the ball's contact mesh does not have the robot's symmetry (it has with "
+                "contact.ball_mesh_diagonal_up and ball_floor_contact compliant_ball, or point)")
+    return None
+
+
 def three_wheels_120_apart(wheel_azimuths_deg) -> bool:
     """Whether the wheels are three, 120 degrees apart (to 1e-6 deg): the
     layout whose symmetry the functions here assume."""

@@ -1,6 +1,6 @@
 """Wall time of recovery-map sweeps, 1 and 2 workers, and a 1,000-cell map.
 
-    python benchmarks/sweep_speed.py [--skip-1000]
+    python benchmarks/map_speed.py [--skip-1000]
 
 1. a 200-cell LQR map (alpha every 18 deg, beta 2..20 by 2, 5 s episodes)
    with 1 worker and with 2 workers, and the speed-up (target: >= 1.8x);
@@ -14,13 +14,13 @@ import argparse
 import tempfile
 import time
 
+from ballbot_drake.maps import Grid, make_spec, run_map
 from ballbot_drake.params import load_config
-from ballbot_drake.sweep import Grid, make_spec, run_map
 
 
 def timed_map(config, grid, workers):
     spec = make_spec(config, "lqr", grid, 5.0)
-    with tempfile.TemporaryDirectory(prefix="sweep_speed_") as out:
+    with tempfile.TemporaryDirectory(prefix="map_speed_") as out:
         start = time.perf_counter()
         result = run_map(config, spec, out, workers=workers, progress=False)
         wall = time.perf_counter() - start

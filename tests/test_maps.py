@@ -6,11 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from ballbot_drake.params import load_config
-from ballbot_drake.sweep import (
-    CELLS_JSONL,
+from ballbot_drake.cells import CELLS_JSONL, CellsError
+from ballbot_drake.maps import (
     Grid,
-    SweepError,
+    MapError,
     cell_areas,
     load_map,
     make_spec,
@@ -19,6 +18,7 @@ from ballbot_drake.sweep import (
     summarize,
     symmetry_refusal,
 )
+from ballbot_drake.params import load_config
 
 SMALL = Grid(alpha_step=120.0, beta_max=12.0, beta_step=6.0)  # 3 x 2 cells
 DURATION = 2.0
@@ -41,7 +41,7 @@ def test_grid_and_areas():
     ({"alpha_step": 30, "beta_max": 2, "beta_step": 3}, "beta-step"),
 ])
 def test_bad_grids(kwargs, needle):
-    with pytest.raises(SweepError, match=needle):
+    with pytest.raises(MapError, match=needle):
         Grid(**kwargs)
 
 
@@ -116,22 +116,22 @@ def test_resume_recomputes_nothing_already_written(config, one_worker, tmp_path)
 def test_resume_refuses_another_sweep(config, one_worker):
     _, out = one_worker
     other = make_spec(config, "lqr", SMALL, DURATION + 1)
-    with pytest.raises(SweepError, match="different sweep"):
+    with pytest.raises(CellsError, match="different sweep"):
         run_map(config, other, out, workers=1, progress=False)
 
 
 def test_bad_sweep_requests(config, tmp_path):
-    with pytest.raises(SweepError, match="needs --policy"):
+    with pytest.raises(MapError, match="needs --policy"):
         make_spec(config, "compound", SMALL, DURATION)
     spec = make_spec(config, "lqr", SMALL, DURATION)
-    with pytest.raises(SweepError, match="backend"):
+    with pytest.raises(CellsError, match="backend"):
         run_map(config, spec, tmp_path, backend="slurm", progress=False)
 
 
 def test_unreachable_ray_address(config, tmp_path):
     pytest.importorskip("ray")
     spec = make_spec(config, "lqr", SMALL, DURATION)
-    with pytest.raises(SweepError, match="cannot reach the Ray cluster"):
+    with pytest.raises(CellsError, match="cannot reach the Ray cluster"):
         run_map(config, spec, tmp_path, backend="ray", ray_address="127.0.0.1:1",
                 workers=1, progress=False)
 
@@ -145,7 +145,7 @@ def test_orbit_representatives_of_the_default_wheels():
     assert sorted(a for a, r in reps.items() if r == 0.0) == [0, 60, 120, 180, 240, 300]
     assert sorted(set(orbit_representatives(Grid(15.0, 6.0, 6.0), [90, 210, 330]).values())
                   ) == [0.0, 15.0, 30.0, 75.0, 90.0]
-    with pytest.raises(SweepError, match="alpha-step 45"):
+    with pytest.raises(MapError, match="alpha-step 45"):
         orbit_representatives(Grid(45.0, 6.0, 6.0), [90.0, 210.0, 330.0])
 
 
@@ -190,5 +190,5 @@ def test_symmetry_fold_refuses_what_is_not_symmetric(config):
     assert symmetry_refusal(config, "compound") is None
     cfg = load_config()
     cfg.truth.tilt_noise_deg = 0.1
-    with pytest.raises(SweepError, match="--symmetry: the sensor noise"):
+    with pytest.raises(MapError, match="--symmetry: the sensor noise"):
         make_spec(cfg, "lqr", grid, 3.0, symmetry=True)

@@ -1,0 +1,34 @@
+"""The balance controllers, one module each, and their registry.
+
+- ``base.py``      ``Controller``, ``ControllerPorts``, ``Sensed``; ``register``,
+                   ``get``, ``make``, ``names``, ``label``
+- ``passive.py``   "passive": drives off
+- ``lqr.py``       "lqr": the balance LQR
+- ``compound.py``  "compound": the LQR plus the learned residual
+- ``mpc.py``       "mpc": the constrained MPC
+- ``tracker.py``   "tracker": a planned motion (the bound's) with LQR tracking
+- ``external.py``  "external": a controller of your own, connected from outside
+
+A new controller is a module with a ``@register``-ed ``Controller`` subclass;
+importing it registers it (the built-in ones are imported here).
+"""
+
+# The built-in controllers, registered on import in the order the commands list them.
+# isort: off
+from . import passive, lqr, compound, mpc  # noqa: F401
+from . import tracker, external  # noqa: F401
+# isort: on
+from .base import (
+    Controller,
+    ControllerError,
+    ControllerPorts,
+    Sensed,
+    get,
+    label,
+    make,
+    names,
+    register,
+)
+
+__all__ = ["Controller", "ControllerError", "ControllerPorts", "Sensed", "get", "label", "make",
+           "names", "register"]
