@@ -124,9 +124,11 @@ def init_worker(config_yaml: str, controller: "str | Controller", policy_path: s
 
 def run_cell(args: tuple[float, float, float]) -> dict:
     """The row of the episode from tilt (alpha, beta) lasting duration s
-    (``args``), on the worker's runner (``init_worker``)."""
+    (``args``), on the worker's runner (``init_worker``); a recovery stops
+    once its outcome is known (``EpisodeRunner.run``'s ``stop_when_settled``,
+    ``episode.settled_tilt_deg``)."""
     alpha, beta, duration = args
-    result = _WORKER["runner"].run(alpha, beta, duration)
+    result = _WORKER["runner"].run(alpha, beta, duration, stop_when_settled=True)
     return asdict(cell_from_episode(result))
 
 

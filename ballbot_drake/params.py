@@ -275,6 +275,11 @@ class EpisodeParams:
     recovered_angle_deg: float = 3.0  # beta at the end below this: recovered
     settle_angle_deg: float = 2.0  # time to settle: beta stays below this
     settle_time: float = 0.5  # s, before a settled state is sampled
+    # Maps and robustness runs stop a recovered episode once the state is
+    # inside this region of attraction of the LQR, well within the certified
+    # one: the sublevel set of its cost-to-go whose largest inclination is
+    # this (ballbot_drake/settled.py); 0: every episode runs its full duration.
+    settled_tilt_deg: float = 4.0  # deg
 
 
 @dataclass

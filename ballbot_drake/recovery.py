@@ -31,8 +31,10 @@ from .controllers import Controller, ControllerError
 from .diagram import add_controlled_ballbot, export_ports
 from .estimator import StateIndex, inclination
 from .params import Config, dump_config, truth_config
+from .settled import settled_region
 
 MAX_BETA_DEG = 60.0
+SETTLED_CHECK_PERIOD = 0.05  # s, how often a run that may stop when settled checks
 LOG_PERIOD = 0.01  # s, the time series kept for plots
 
 
@@ -144,6 +146,7 @@ class EpisodeResult:
     wall_s: float
     real_time_factor: float
     policy_failed: bool = False  # the controller stopped the episode (a non-finite action)
+    settled_at_s: float | None = None  # stopped then, in the settled region (run's doc)
     # The controller's own figures (``Controller.stats``): the MPC's solves,
     # their wall time in ms (median, p95, max), failures; None for the others
     mpc_solves: dict | None = None
@@ -210,6 +213,12 @@ class EpisodeRunner:
         self._settled = settled_state(config)
         self._fall = None
         self._detector = FallDetector(self._index, config)
+        # The region where an episode may stop as recovered (settled.py).
+        self._region = settled_region(config)
+        self._planar_state = self.handles.estimator.GetOutputPort("planar_state")
+        self._estimator_context = self.handles.estimator.GetMyContextFromRoot(self.context)
+        self._settled_at = None
+        self._next_check = 0.0
 
     # --- initial state -------------------------------------------------
     def set_initial_state(self, alpha_deg: float, beta_deg: float) -> None:
@@ -229,6 +238,18 @@ class EpisodeRunner:
             return EventStatus.ReachedTermination(self.diagram, reason)
         return EventStatus.DidNothing()
 
+    def _monitor_settled(self, root_context):
+        """``_monitor``, and every SETTLED_CHECK_PERIOD whether the state is in
+        the settled region: then the episode stops, recovered."""
+        status = self._monitor(root_context)
+        t = root_context.get_time()
+        if self._fall is None and t >= self._next_check:
+            self._next_check = t + SETTLED_CHECK_PERIOD
+            if self._region.contains(self._planar_state.Eval(self._estimator_context)):
+                self._settled_at = t
+                return EventStatus.ReachedTermination(self.diagram, "settled")
+        return status
+
     def _plant_positions(self) -> np.ndarray:
         return self.plant.GetPositions(self._plant_context)
 
@@ -237,8 +258,13 @@ class EpisodeRunner:
         return self._detector(q)
 
     def run(self, alpha_deg: float, beta_deg: float, duration_s: float | None = None,
-            stop_on_fall: bool = True, record: bool = False) -> EpisodeResult:
-        """One episode.  ``record``: keep a Meshcat animation (needs meshcat)."""
+            stop_on_fall: bool = True, record: bool = False,
+            stop_when_settled: bool = False) -> EpisodeResult:
+        """One episode.  ``record``: keep a Meshcat animation (needs meshcat).
+        ``stop_when_settled``: a recovery ends, recovered, once the state is in
+        the LQR's region of attraction (``settled.settled_region``; for the
+        nominal robot with ``episode.settled_tilt_deg`` > 0, else no effect):
+        its outcome is the full-length one's, its trajectory shorter."""
         duration_s = self.config.episode.duration if duration_s is None else duration_s
         check_episode_args(self.handles.controller, alpha_deg, beta_deg, duration_s)
         self.set_initial_state(alpha_deg, beta_deg)
@@ -249,11 +275,15 @@ class EpisodeRunner:
             visualizer.DeleteRecording()
             visualizer.StartRecording(set_transforms_while_recording=False)
         self._fall = None
+        self._settled_at = None
+        self._next_check = 0.0
         h = self.handles
         h.controller.reset(h.controller_ports)
         if self.handles.push_system is not None and self.config.truth.push_along_alpha:
             self.handles.push_system.set_direction(alpha_deg)
-        if stop_on_fall:
+        if stop_on_fall and stop_when_settled and self._region is not None:
+            self.simulator.set_monitor(self._monitor_settled)
+        elif stop_on_fall:
             self.simulator.set_monitor(self._monitor)
         else:
             self.simulator.clear_monitor()
@@ -286,12 +316,19 @@ class EpisodeRunner:
             settle = None
             if self._fall is None:
                 settle = 0.0 if above.size == 0 else float(traj.time[above[-1]] + LOG_PERIOD)
-                if settle > sim_time - ep.settle_time:
+                if self._settled_at is not None:
+                    # Stopped in the settled region: known only if it was
+                    # below the settle angle by then.
+                    if final_beta >= ep.settle_angle_deg:
+                        settle = None
+                elif settle > sim_time - ep.settle_time:
                     settle = None
         else:
             max_tilt, settle = float(max(beta_deg, final_beta)), None
         fell = self._fall is not None
-        recovered = (not fell) and final_beta < ep.recovered_angle_deg
+        # Stopped in the settled region: the LQR brings it to rest from there.
+        recovered = (not fell) and (self._settled_at is not None
+                                    or final_beta < ep.recovered_angle_deg)
         return EpisodeResult(
             controller=self.controller,
             alpha_deg=float(alpha_deg),
@@ -308,6 +345,7 @@ class EpisodeRunner:
             wall_s=float(wall),
             real_time_factor=float(sim_time / wall) if wall > 0 else float("inf"),
             policy_failed=bool(policy_failed),
+            settled_at_s=self._settled_at,
             mpc_solves=self.handles.controller.stats(self.handles.controller_ports),
             trajectory=traj,
         )
