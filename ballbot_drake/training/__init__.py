@@ -1,13 +1,16 @@
 """Off-policy learning for ballbot-drake, over gymnasium Box environments:
-DDPG, and any algorithm written to the same protocol.
+DDPG, TD3 and SAC, and any algorithm written to the same protocol.
 
 Modules, read in this order:
 
-- config.py          TrainingConfig (algorithm, ddpg: DDPGConfig, train: TrainConfig, ...);
+- config.py          TrainingConfig (algorithm, ddpg / td3 / sac: their hyper-parameters,
+                     train: TrainConfig, ...);
                      load_training_config(path)
 - off_policy.py      OffPolicyAlgorithm: what the loops, checkpoints and policy
                      files call an algorithm by (act, update, state_dict, ...)
 - ddpg.py            DDPG, an OffPolicyAlgorithm
+- td3.py             TD3: twin critics, target smoothing, delayed actor updates
+- sac.py             SAC: a squashed Gaussian, twin critics, a learned temperature
 - algorithms.py      ALGORITHMS: name (the config's ``algorithm``) -> class
 - noise.py           Gaussian and Ornstein-Uhlenbeck exploration noise; the warm-up
 - replay.py          the replay buffer

@@ -8,9 +8,13 @@ hyper-parameters in the TrainingConfig section its class names
 
 from ballbot_drake.training.ddpg import DDPG
 from ballbot_drake.training.off_policy import OffPolicyAlgorithm
+from ballbot_drake.training.sac import SAC
+from ballbot_drake.training.td3 import TD3
 
 ALGORITHMS: dict[str, type[OffPolicyAlgorithm]] = {
-    "ddpg": DDPG,
+    "ddpg": DDPG,  # the config's ddpg section
+    "td3": TD3,  # td3
+    "sac": SAC,  # sac
 }
 
 

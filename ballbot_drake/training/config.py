@@ -6,6 +6,8 @@ A training YAML file has these parts::
     env_id: BallbotRecovery-v0   # the default environment (``--env`` overrides)
     algorithm: ddpg              # optional (default ddpg): training/algorithms.py
     ddpg:   {...}                # DDPGConfig: DDPG's hyper-parameters
+    td3:    {...}                # TD3Config: TD3's (algorithm: td3)
+    sac:    {...}                # SACConfig: SAC's (algorithm: sac)
     train:  {...}                # TrainConfig: steps, evaluation, checkpoints, seed
 
 and, for the Ballbot envs, ``env_config`` and ``domain_randomization``
@@ -107,6 +109,71 @@ class DDPGConfig:
     wedge_blend: bool = False
 
 
+@dataclass
+class TD3Config:
+    """TD3 (training/td3.py): DDPG's fields as they apply, TD3's three more.
+    Defaults: Stable-Baselines3's TD3 (and the paper's exploration noise)."""
+
+    hidden_sizes: list[int] = field(default_factory=lambda: [400, 300])  # SB3, the paper
+    layer_norm: bool = False
+    critic_action_layer: int = 0  # the action at the critics' input (SB3)
+    final_layer_init: float | None = None  # PyTorch's default init (SB3)
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    gamma: float = 0.99
+    tau: float = 0.005
+    obs_clip: float | None = None
+    gradient_steps_per_env_step: float = 1.0
+    noise_type: str = "gaussian"  # exploration, on the normalised action
+    noise_sigma: float = 0.1  # the paper's N(0, 0.1)
+    noise_theta: float = 0.15
+    noise_dt: float = 0.01
+    warmup: str = "uniform"  # SB3: uniform actions before learning_starts
+    warmup_steps: int = 100
+    learning_starts: int = 100
+    # The actor and the targets are updated every policy_delay-th update.
+    policy_delay: int = 2
+    # Target policy smoothing: N(0, target_policy_noise^2) on the target
+    # action, clipped to [-target_noise_clip, target_noise_clip]; 0: none.
+    target_policy_noise: float = 0.2
+    target_noise_clip: float = 0.5
+    symmetry_augmentation: bool = False  # as ddpg's
+    wedge_blend: bool = False  # as ddpg's
+
+
+@dataclass
+class SACConfig:
+    """SAC (training/sac.py).  Defaults: Stable-Baselines3's SAC.  It explores
+    by its own Gaussian (no noise fields); its warm-up is its own policy."""
+
+    hidden_sizes: list[int] = field(default_factory=lambda: [256, 256])
+    layer_norm: bool = False
+    critic_action_layer: int = 0
+    final_layer_init: float | None = None
+    actor_lr: float = 3e-4  # also the temperature's rate (SB3: one rate)
+    critic_lr: float = 3e-4
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    gamma: float = 0.99
+    tau: float = 0.005
+    obs_clip: float | None = None
+    gradient_steps_per_env_step: float = 1.0
+    learning_starts: int = 100
+    # The temperature alpha: learned from ent_coef toward target_entropy
+    # (null: -act_dim), or fixed at ent_coef (learn_ent_coef false).
+    ent_coef: float = 1.0
+    learn_ent_coef: bool = True
+    target_entropy: float | None = None
+    target_update_interval: int = 1  # updates between the critics' soft updates
+    symmetry_augmentation: bool = False  # as ddpg's
+    # (the loops read these: SAC has no separate warm-up; no wedge blend)
+    warmup: str = "actor"
+    warmup_steps: int = 0
+    wedge_blend: bool = False
+
+
 WORKER_BACKENDS = ("process", "ray")
 
 
@@ -159,9 +226,12 @@ class TrainingConfig:
     # defaults.
     env_config: str = ""
     # The learning algorithm, a name in training/algorithms.py; its
-    # hyper-parameters are the section its class names ("ddpg" for ddpg).
+    # hyper-parameters are the section its class names ("ddpg" for ddpg,
+    # "td3" for td3, "sac" for sac).
     algorithm: str = "ddpg"
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
+    td3: TD3Config = field(default_factory=TD3Config)
+    sac: SACConfig = field(default_factory=SACConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     domain_randomization: DomainRandomization = field(default_factory=DomainRandomization)
 
@@ -268,6 +338,42 @@ def _number(value) -> bool:
     )
 
 
+def _check_agent(d, section: str, positive, nonnegative) -> None:
+    """The fields an algorithm's section shares with DDPGConfig (those it has)."""
+    _require(len(d.hidden_sizes) >= 1 and all(n >= 1 for n in d.hidden_sizes),
+             f"{section}.hidden_sizes",
+             f"must list at least one positive layer width, got {d.hidden_sizes}")
+    _require(0 <= d.critic_action_layer < len(d.hidden_sizes), f"{section}.critic_action_layer",
+             f"must lie in [0, {len(d.hidden_sizes) - 1}] (a hidden layer index), "
+             f"got {d.critic_action_layer}")
+    for name in ("actor_lr", "critic_lr", "tau", "gradient_steps_per_env_step", "noise_dt"):
+        if hasattr(d, name):
+            positive(d, section, name)
+    for name in ("critic_l2", "noise_sigma", "noise_theta"):
+        if hasattr(d, name):
+            nonnegative(d, section, name)
+    for name in ("final_layer_init", "obs_clip"):
+        value = getattr(d, name)
+        _require(value is None or (_number(value) and value > 0), f"{section}.{name}",
+                 f"must be null or a positive finite number, got {value!r}")
+    _require(d.batch_size >= 1, f"{section}.batch_size",
+             f"must be at least 1, got {d.batch_size}")
+    _require(d.batch_size <= d.buffer_size, f"{section}.batch_size",
+             f"({d.batch_size}) must not exceed {section}.buffer_size ({d.buffer_size})")
+    _require(_number(d.gamma) and 0 <= d.gamma <= 1, f"{section}.gamma",
+             f"must lie in [0, 1], got {d.gamma}")
+    _require(d.tau <= 1, f"{section}.tau", f"must lie in (0, 1], got {d.tau}")
+    if hasattr(d, "noise_type"):
+        _require(d.noise_type in NOISE_TYPES, f"{section}.noise_type",
+                 f"must be one of {NOISE_TYPES}, got {d.noise_type!r}")
+    _require(d.warmup in WARMUP_MODES, f"{section}.warmup",
+             f"must be one of {WARMUP_MODES}, got {d.warmup!r}")
+    for name in ("warmup_steps", "learning_starts", "critic_burn_in_steps"):
+        if hasattr(d, name):
+            value = getattr(d, name)
+            _require(value >= 0, f"{section}.{name}", f"must be non-negative, got {value}")
+
+
 def validate_training_config(config: TrainingConfig) -> TrainingConfig:
     """Raises ConfigError naming the first impossible field; returns config."""
     d, t = config.ddpg, config.train
@@ -303,33 +409,23 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
     _require(dr.variants == 0 or is_ballbot(config.env_id),
              "domain_randomization.variants", "randomises the Ballbot environments only")
 
-    _require(len(d.hidden_sizes) >= 1 and all(n >= 1 for n in d.hidden_sizes),
-             "ddpg.hidden_sizes",
-             f"must list at least one positive layer width, got {d.hidden_sizes}")
-    _require(0 <= d.critic_action_layer < len(d.hidden_sizes), "ddpg.critic_action_layer",
-             f"must lie in [0, {len(d.hidden_sizes) - 1}] (a hidden layer index), "
-             f"got {d.critic_action_layer}")
-    for name in ("actor_lr", "critic_lr", "tau", "gradient_steps_per_env_step", "noise_dt"):
-        positive(d, "ddpg", name)
-    for name in ("critic_l2", "noise_sigma", "noise_theta"):
-        nonnegative(d, "ddpg", name)
-    for name in ("final_layer_init", "obs_clip"):
-        value = getattr(d, name)
-        _require(value is None or (_number(value) and value > 0), f"ddpg.{name}",
-                 f"must be null or a positive finite number, got {value!r}")
-    _require(d.batch_size >= 1, "ddpg.batch_size", f"must be at least 1, got {d.batch_size}")
-    _require(d.batch_size <= d.buffer_size, "ddpg.batch_size",
-             f"({d.batch_size}) must not exceed ddpg.buffer_size ({d.buffer_size})")
-    _require(_number(d.gamma) and 0 <= d.gamma <= 1, "ddpg.gamma",
-             f"must lie in [0, 1], got {d.gamma}")
-    _require(d.tau <= 1, "ddpg.tau", f"must lie in (0, 1], got {d.tau}")
-    _require(d.noise_type in NOISE_TYPES, "ddpg.noise_type",
-             f"must be one of {NOISE_TYPES}, got {d.noise_type!r}")
-    _require(d.warmup in WARMUP_MODES, "ddpg.warmup",
-             f"must be one of {WARMUP_MODES}, got {d.warmup!r}")
-    for name in ("warmup_steps", "learning_starts", "critic_burn_in_steps"):
-        value = getattr(d, name)
-        _require(value >= 0, f"ddpg.{name}", f"must be non-negative, got {value}")
+    for section in ("ddpg", "td3", "sac"):
+        _check_agent(getattr(config, section), section, positive, nonnegative)
+    td3, sac = config.td3, config.sac
+    _require(isinstance(td3.policy_delay, int) and td3.policy_delay >= 1, "td3.policy_delay",
+             f"must be at least 1, got {td3.policy_delay!r}")
+    for name in ("target_policy_noise", "target_noise_clip"):
+        nonnegative(td3, "td3", name)
+    positive(sac, "sac", "ent_coef")
+    _require(sac.target_entropy is None or _number(sac.target_entropy), "sac.target_entropy",
+             f"must be null or a finite number, got {sac.target_entropy!r}")
+    _require(isinstance(sac.target_update_interval, int) and sac.target_update_interval >= 1,
+             "sac.target_update_interval",
+             f"must be at least 1, got {sac.target_update_interval!r}")
+    _require(sac.warmup_steps == 0 or sac.warmup == "actor", "sac.warmup_steps",
+             f"must be 0 (or sac.warmup 'actor'), got {sac.warmup_steps}: SAC explores by "
+             "its own policy from the start")
+    _require(not sac.wedge_blend, "sac.wedge_blend", "is not supported for SAC")
 
     for name in ("total_steps", "eval_every", "eval_episodes", "checkpoint_every"):
         value = getattr(t, name)
@@ -359,5 +455,10 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
              "acts in the loop's own env only, with autograd: not with ddpg.explicit_backward, "
              "train.async_env or train.env_workers")
     _require(not d.wedge_blend or is_ballbot(config.env_id), "ddpg.wedge_blend",
+             "is for the Ballbot environments (their canonical wedge)")
+    _require(not td3.wedge_blend or (not t.async_env and t.env_workers == 0),
+             "td3.wedge_blend", "acts in the loop's own env only: not with train.async_env "
+             "or train.env_workers")
+    _require(not td3.wedge_blend or is_ballbot(config.env_id), "td3.wedge_blend",
              "is for the Ballbot environments (their canonical wedge)")
     return config
