@@ -21,8 +21,12 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/python -m ruff check .
 
+# The tests on every core (pytest-xdist): loadgroup keeps the tests of one
+# xdist_group mark on one worker (docs/benchmarks.md, "The test suite").
+# TEST_WORKERS=0 runs them in this one process.
+TEST_WORKERS ?= auto
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 diagrams: $(STAMP)
 	$(BIN)/ballbot diagrams --out diagrams

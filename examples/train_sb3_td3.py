@@ -26,9 +26,13 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=50_000)
     parser.add_argument("--out", type=Path, default=Path("runs/td3"))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--config", type=Path,
+                        help="the robot's YAML (episodes, evaluation tilts ...; default: "
+                             "the defaults of ballbot_drake/params.py)")
     args = parser.parse_args(argv)
 
-    env = gym.make("BallbotRecovery-v0")
+    env = gym.make("BallbotRecovery-v0",
+                   config=None if args.config is None else str(args.config))
     model = TD3("MlpPolicy", env, seed=args.seed, learning_starts=min(1000, args.steps // 2),
                 action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
                 policy_kwargs={"net_arch": [64, 64]}, verbose=0)

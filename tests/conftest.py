@@ -14,6 +14,33 @@ logging.getLogger("drake").setLevel(logging.WARNING)
 
 _RUNNERS = {}
 
+# Under pytest-xdist (make test: -n 2 --dist loadgroup) these long tests start
+# first, so that the run does not end with one worker busy on one of them
+# while the other waits (after the xdist_group marks' groups, which loadgroup
+# hands out first).  None uses a module-scoped fixture, so moving them costs no
+# fixture a second build.  In one process the files' own order is kept.  A
+# name that no longer exists is simply not found.
+LONG_FIRST = (
+    "tests/test_training_loop.py::test_async_env_run_resumes_exactly_and_learns_from_the_same_data",
+    "tests/test_examples.py::test_train_sb3_td3",
+    "tests/test_truth.py::test_robustness_rows",
+    "tests/test_settled.py::test_stopped_episodes_give_the_full_length_outcomes_at_the_edge",
+    "tests/test_maps.py::test_symmetry_fold_agrees_with_every_direction_at_the_edge",
+    "tests/test_training_loop.py::test_short_pendulum_run_clearly_improves_on_the_untrained_actor",
+    "tests/test_workers.py::test_randomised_ballbot_on_two_workers",
+    "tests/test_allocator.py::test_the_simulation_is_bit_for_bit_the_same_with_tcmalloc",
+    "tests/test_training_loop.py::test_short_ballbot_run_checkpoints_and_resumes_exactly",
+    "tests/test_cli.py::test_demo_end_to_end_on_a_tiny_grid",
+    "tests/test_mpc.py::test_mpc_recovers_small_tilts_in_12_directions",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    if not hasattr(config, "workerinput"):  # not an xdist worker
+        return
+    rank = {name: i for i, name in enumerate(LONG_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("[")[0], len(rank)))
+
 
 @pytest.fixture(scope="session")
 def config() -> Config:

@@ -65,22 +65,45 @@ def test_bound_program_feasible_small_infeasible_far_beyond(config):
     assert not far.feasible
 
 
+def test_a_recovery_from_14_degrees_toward_a_wheel_is_found(config):
+    """The LQR and the MPC recover 13 deg toward a wheel: the bound finds a
+    recovery from above it (14 deg), within every load row."""
+    r = check_recovery(config, 90.0, 14.0)
+    assert r.feasible, r.status
+    assert abs(r.state[0, -1] + r.state[1, -1]) < 1e-6
+    loads = WheelLoads(config, 90.0)
+    for k in range(r.state.shape[1]):
+        assert min(loads.rows(r.state[:, k], r.torque[k])) > -1e-5
+
+
 def _bound_cli(*args):
     return subprocess.run([sys.executable, "-m", "ballbot_drake", "bound", *args],
                           capture_output=True, text=True, timeout=300)
 
 
 def test_bound_cli_json_line():
-    proc = _bound_cli("--alpha", "90", "--json", "--tolerance", "2", "--beta-max", "14")
+    """The command's one JSON line and exit status.  What the scan finds at
+    the default knots is test_a_recovery_from_14_degrees...'s; here one solve
+    (2 deg on 11 knots: the scan's first step, and --beta-max 3 with
+    --tolerance 1 leaves nothing to refine) keeps the command quick."""
+    proc = _bound_cli("--alpha", "90", "--json", "--knots", "11", "--tolerance", "1",
+                      "--beta-max", "3")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 1
     row = json.loads(lines[0])
-    assert {"alpha_deg", "beta_bound_deg", "solver"} <= set(row)
+    assert {"alpha_deg", "beta_bound_deg", "beta_infeasible_deg", "solver", "checks"} <= set(row)
     assert row["solver"] == "snopt" and row["alpha_deg"] == 90.0
-    # The LQR and the MPC recover 13 deg toward a wheel: recoveries from
-    # above it are found (up to the largest tilt tried here, 14 deg).
-    assert row["beta_bound_deg"] == 14.0
+    assert row["beta_bound_deg"] == 2.0 and row["checks"] == 1
+
+
+def exit_code(args) -> int:
+    from ballbot_drake.cli import main
+
+    try:
+        return main(args)
+    except SystemExit as stop:  # argparse's own refusals
+        return stop.code
 
 
 @pytest.mark.parametrize("args, says", [
@@ -91,11 +114,19 @@ def test_bound_cli_json_line():
     (("--alpha", "0", "--alpha-step", "30"), "not allowed"),
     (("--alpha", "0", "--replay-yaw"), "--replay-yaw goes with --replay"),
 ])
-def test_bound_bad_settings_exit_2_one_line(args, says):
-    proc = _bound_cli(*args)
+def test_bound_bad_settings_exit_2_one_line(args, says, capsys):
+    """In this process (as tests/test_cli.py's bad input); the process's own
+    exit status is test_bound_cli_refuses_as_a_process's."""
+    assert exit_code(["bound", *args]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], lines
+
+
+def test_bound_cli_refuses_as_a_process():
+    proc = _bound_cli("--alpha", "0", "--knots", "1")
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and says in lines[0], proc.stderr
+    assert len(lines) == 1 and "--knots" in lines[0], proc.stderr
 
 
 def test_replay_with_yaw_gives_the_plans_torque_about_the_body_axis(config):

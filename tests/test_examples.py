@@ -21,8 +21,12 @@ def test_custom_controller():
 
 
 def test_train_sb3_td3(tmp_path):
+    """On the tests' quick env (1 s episodes, one evaluation tilt, where the
+    default config's evaluation runs 48 episodes of 5 s): it trains, saves and
+    evaluates as with any config."""
     pytest.importorskip("stable_baselines3")
-    out = run_example("train_sb3_td3.py", "--steps", "200", "--out", str(tmp_path))
+    out = run_example("train_sb3_td3.py", "--steps", "200", "--out", str(tmp_path),
+                      "--config", str(ROOT / "tests" / "fixtures" / "fast_env.yaml"))
     assert "recovered" in out and (tmp_path / "td3_ballbot.zip").is_file()
 
 

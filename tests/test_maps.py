@@ -56,6 +56,13 @@ def test_summary_agrees_with_cells():
     assert s["recovery_edge_by_alpha"] == {"0": 6.0, "90": 3.0, "180": 0.0, "270": 9.0}
 
 
+# The tests of one_worker's map run on one pytest-xdist worker (make test's
+# --dist loadgroup), so that it is computed once; the group is "ray" because
+# the Ray test is among them, and Ray tests run one at a time (one local Ray
+# cluster on the machine at once; tests/test_workers.py's is in it too).
+ONE_WORKER = pytest.mark.xdist_group("ray")
+
+
 @pytest.fixture(scope="module")
 def one_worker(config, tmp_path_factory):
     out = tmp_path_factory.mktemp("w1")
@@ -67,6 +74,7 @@ def cells_of(result):
     return [(c.alpha_deg, c.beta_deg, c.outcome, round(c.max_tilt_deg, 9)) for c in result.cells]
 
 
+@ONE_WORKER
 def test_map_files_and_figure(one_worker):
     result, out = one_worker
     for name in ("cells.csv", "cells.json", "summary.json", "recovery_map.png", CELLS_JSONL):
@@ -82,12 +90,14 @@ def test_map_files_and_figure(one_worker):
     assert result.recovered_grid()[:, 0].all()
 
 
+@ONE_WORKER
 def test_two_workers_give_the_same_cells(config, one_worker, tmp_path):
     spec = make_spec(config, "lqr", SMALL, DURATION)
     two = run_map(config, spec, tmp_path, workers=2, progress=False)
     assert cells_of(two) == cells_of(one_worker[0])
 
 
+@ONE_WORKER
 def test_ray_backend_gives_the_same_cells(config, one_worker, tmp_path):
     pytest.importorskip("ray")
     spec = make_spec(config, "lqr", SMALL, DURATION)
@@ -95,6 +105,7 @@ def test_ray_backend_gives_the_same_cells(config, one_worker, tmp_path):
     assert cells_of(ray_map) == cells_of(one_worker[0])
 
 
+@ONE_WORKER
 def test_resume_recomputes_nothing_already_written(config, one_worker, tmp_path):
     result, out = one_worker
     spec = make_spec(config, "lqr", SMALL, DURATION)
@@ -113,6 +124,7 @@ def test_resume_recomputes_nothing_already_written(config, one_worker, tmp_path)
     assert run_map(config, spec, tmp_path, workers=1, progress=False).computed == 0
 
 
+@ONE_WORKER
 def test_resume_refuses_another_sweep(config, one_worker):
     _, out = one_worker
     other = make_spec(config, "lqr", SMALL, DURATION + 1)

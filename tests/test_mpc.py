@@ -105,15 +105,24 @@ def test_mpc_recovers_where_the_lqr_falls(runner):
     ("limit_margin: 0.0", "mpc.limit_margin"),
     ("step_s: -0.01", "mpc.step_s"),
 ])
-def test_bad_mpc_settings_exit_2_with_one_line(tmp_path, setting, field):
+def test_bad_mpc_settings_exit_2_with_one_line(tmp_path, setting, field, capsys):
+    """In this process (as tests/test_cli.py's bad input); the first case also
+    as a process."""
+    from ballbot_drake.cli import main
+
     path = tmp_path / "bad.yaml"
     path.write_text(f"mpc:\n  {setting}\n")
-    proc = subprocess.run([sys.executable, "-m", "ballbot_drake", "simulate", "--controller",
-                           "mpc", "--beta", "3", "--duration", "0.1", "--config", str(path)],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and field in lines[0], proc.stderr
+    args = ["simulate", "--controller", "mpc", "--beta", "3", "--duration", "0.1",
+            "--config", str(path)]
+    assert main(args) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], lines
+    if setting == "solver: gurobi":
+        proc = subprocess.run([sys.executable, "-m", "ballbot_drake", *args],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and field in lines[0], proc.stderr
 
 
 def test_an_mpc_that_cannot_act_is_refused():

@@ -66,12 +66,21 @@ def test_randomized_env_picks_its_robot_with_the_episode_seed():
     ("domain_randomization.tilt_noise_deg=[-0.1, 0.2]", "domain_randomization.tilt_noise_deg"),
     ("domain_randomization.variants=-1", "domain_randomization.variants"),
 ])
-def test_bad_ranges_exit_2_with_one_line(tmp_path, setting, says):
+def test_bad_ranges_exit_2_with_one_line(tmp_path, setting, says, capsys):
+    """In this process (as tests/test_cli.py's bad input); the first case also
+    as a process."""
+    from ballbot_drake.cli import main
+
     config = Path(__file__).parents[1] / "training/configs/paper_dr.yaml"
-    proc = subprocess.run([sys.executable, "-m", "ballbot_drake", "train", "--config",
-                           str(config), "--steps", "10", "--out",
-                           str(tmp_path / "run"), "--set", setting],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and says in lines[0], proc.stderr
+    args = ["train", "--config", str(config), "--steps", "10", "--out", str(tmp_path / "run"),
+            "--set", setting]
+    assert main(args) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], lines
+    assert not (tmp_path / "run").exists()
+    if setting.startswith("domain_randomization.body_mass"):
+        proc = subprocess.run([sys.executable, "-m", "ballbot_drake", *args],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and says in lines[0], proc.stderr

@@ -87,29 +87,52 @@ def reference_runner(runner, config):
 # s/m) the edge toward 0 was 8 deg and toward 75 the 2 ms step "recovered"
 # from 10 where 0.5 ms fell from 8.
 EDGE_CELLS = ((0.0, 10.0), (0.0, 12.0), (30.0, 12.0), (30.0, 14.0), (75.0, 10.0), (75.0, 12.0))
+# 5 s episodes; a recovery stops, recovered, once in the LQR's certified
+# region of attraction (about 2 s here): its outcome is the full-length one's
+# (ballbot_drake/settled.py; edge cells checked in tests/test_settled.py).
+EDGE_EPISODE = {"duration_s": 5.0, "stop_when_settled": True}
 
 
-def test_time_step_convergence_outcomes_at_the_edge(reference_runner, runner):
+@pytest.fixture(scope="module")
+def edge_episode(runner):
+    """edge_episode(alpha, beta): the summary of the default runner's
+    EDGE_EPISODE, run once for the two edge tests below (the same episode: the
+    runner is deterministic from one episode to the next, test_truth)."""
+    done = {}
+
+    def episode(alpha, beta):
+        if (alpha, beta) not in done:
+            done[(alpha, beta)] = runner("lqr").run(alpha, beta, **EDGE_EPISODE).summary()
+        return done[(alpha, beta)]
+
+    return episode
+
+
+# The two tests share edge_episode's cells: under `pytest -n 2 --dist
+# loadgroup` (make test) they run on the same worker.
+@pytest.mark.xdist_group("recovery_edge")
+def test_time_step_convergence_outcomes_at_the_edge(reference_runner, edge_episode):
     """At the edge the default step gives the outcomes of the 4x finer one."""
-    default = runner("lqr")
-    refs = [reference_runner.run(alpha, beta, 5.0) for alpha, beta in EDGE_CELLS]
+    refs = [reference_runner.run(alpha, beta, **EDGE_EPISODE) for alpha, beta in EDGE_CELLS]
     assert [ref.recovered for ref in refs] == [True, False] * 3
     for (alpha, beta), ref in zip(EDGE_CELLS, refs):
-        ours = default.run(alpha, beta, 5.0)
-        assert ours.recovered == ref.recovered, (alpha, beta, ours.summary(), ref.summary())
+        ours = edge_episode(alpha, beta)
+        assert ours["recovered"] == ref.recovered, (alpha, beta, ours, ref.summary())
 
 
-def test_edges_agree_in_directions_120_degrees_apart(runner):
+@pytest.mark.xdist_group("recovery_edge")
+def test_edges_agree_in_directions_120_degrees_apart(runner, edge_episode):
     """Three-fold symmetry at the edge: toward alpha, alpha + 120 and + 240
     the LQR recovers from the same tilts and falls from the same; the
     mirror through a wheel (alpha 60 for 0, 105 for 75) too."""
     lqr = runner("lqr")
     mirrors = {0.0: 60.0, 75.0: 105.0}
     for alpha, beta in EDGE_CELLS:
-        outcomes = {turn: lqr.run(alpha + turn, beta, 5.0).recovered for turn in (120.0, 240.0)}
-        outcomes[0.0] = lqr.run(alpha, beta, 5.0).recovered
+        outcomes = {turn: lqr.run(alpha + turn, beta, **EDGE_EPISODE).recovered
+                    for turn in (120.0, 240.0)}
+        outcomes[0.0] = edge_episode(alpha, beta)["recovered"]
         if alpha in mirrors:
-            outcomes["mirror"] = lqr.run(mirrors[alpha], beta, 5.0).recovered
+            outcomes["mirror"] = lqr.run(mirrors[alpha], beta, **EDGE_EPISODE).recovered
         assert len(set(outcomes.values())) == 1, (alpha, beta, outcomes)
 
 

@@ -21,8 +21,17 @@ def region():
     return settled_region(load_config())
 
 
-def test_the_stop_region_lies_well_inside_the_certified_one(region):
-    certified = certified_level(load_config())
+@pytest.fixture(scope="module")
+def certified():
+    """The level Drake's RegionOfAttraction certifies (a sum-of-squares
+    search, the slowest step here): found once for this module's tests."""
+    return certified_level(load_config())
+
+
+# The two tests of the certified level share it: under `pytest -n 2 --dist
+# loadgroup` (make test) they run on the same worker.
+@pytest.mark.xdist_group("certified_level")
+def test_the_stop_region_lies_well_inside_the_certified_one(region, certified):
     assert region.max_tilt_deg == pytest.approx(load_config().episode.settled_tilt_deg)
     assert certified > 4 * region.level, (certified, region.level)
 
@@ -36,11 +45,11 @@ def test_no_stop_region_for_a_perturbed_robot():
     assert settled_region(config) is None
 
 
-def test_the_robot_started_on_its_boundary_stays_in_the_certified_region(region):
+@pytest.mark.xdist_group("certified_level")
+def test_the_robot_started_on_its_boundary_stays_in_the_certified_region(region, certified):
     """From rest on the stop region's boundary (the body tilted, the ball at
     the origin) in directions toward, away from and between the wheels."""
     config = load_config()
-    certified = certified_level(config)
     beta = math.degrees(math.sqrt(region.level / region.S[1, 1]))
     runner = EpisodeRunner(config, "lqr")
     for alpha in (90.0, 120.0, 150.0):

@@ -88,8 +88,10 @@ def _robustness(*args, timeout=600):
 
 
 def test_robustness_rows(tmp_path):
+    # Two workers, as on a 2-core machine: the default (one a core) would start
+    # as many processes as a large CI machine has cores.
     proc = _robustness("--controller", "lqr", "--perturbation", "push", "--values", "0", "6",
-                       "--out", str(tmp_path), "--json")
+                       "--out", str(tmp_path), "--json", "--workers", "2")
     assert proc.returncode == 0, proc.stderr
     rows = json.loads(proc.stdout.strip().splitlines()[-1])
     assert [r["value"] for r in rows] == [0.0, 6.0]
@@ -109,6 +111,15 @@ def test_robustness_rows(tmp_path):
     assert "holds a different sweep" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
+def exit_code(args) -> int:
+    from ballbot_drake.cli import main
+
+    try:
+        return main(args)
+    except SystemExit as stop:  # argparse's own refusals
+        return stop.code
+
+
 @pytest.mark.parametrize("args, says", [
     (("--perturbation", "wind"), "unknown perturbation"),
     (("--perturbation", "tilt_noise", "--values", "-1"), "non-negative"),
@@ -116,16 +127,18 @@ def test_robustness_rows(tmp_path):
     (("--perturbation", "body_mass", "--values", "0"), "positive"),
     (("--perturbation", "body_mass", "current_limit", "--values", "1"), "exactly one"),
 ])
-def test_robustness_bad_input_exits_2_one_line(tmp_path, args, says):
-    proc = _robustness("--out", str(tmp_path), *args, timeout=120)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and says in lines[0], proc.stderr
+def test_robustness_bad_input_exits_2_one_line(tmp_path, args, says, capsys):
+    """In this process (as tests/test_cli.py's bad input); as a process, the
+    refusal of another folder's sweep in test_robustness_rows."""
+    assert exit_code(["robustness", "--out", str(tmp_path), *args]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], lines
+    assert not any(tmp_path.iterdir())  # refused before anything ran
 
 
-def test_negative_noise_in_a_config_is_refused(tmp_path):
+def test_negative_noise_in_a_config_is_refused(tmp_path, capsys):
     path = tmp_path / "bad.yaml"
     path.write_text("truth:\n  tilt_noise_deg: -0.1\n")
-    proc = subprocess.run([sys.executable, "-m", "ballbot_drake", "simulate", "--beta", "3",
-                           "--config", str(path)], capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2 and "truth.tilt_noise_deg" in proc.stderr
+    assert exit_code(["simulate", "--beta", "3", "--config", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "truth.tilt_noise_deg" in err and len(err.strip().splitlines()) == 1

@@ -71,6 +71,7 @@ def test_two_workers_are_reproducible_from_the_seed(tmp_path):
     assert not np.array_equal(rows(a), rows(c))
 
 
+@pytest.mark.xdist_group("ray")  # one local Ray at a time (tests/test_maps.py)
 def test_the_ray_backend_gives_the_process_backends_run(tmp_path):
     pytest.importorskip("ray")
     _, proc = run(tmp_path, "proc", 300, **{"train.env_workers": 2})
