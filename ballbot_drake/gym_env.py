@@ -16,7 +16,12 @@
   body from one at rest (docs/gym.md); with ``controller.residual_wedge_deg``
   set, observation and action are in that canonical wedge
   (``symmetry``);
-- reward: -|beta| + c, beta in rad, c = 0.7 (the paper's);
+- reward (``task``): "paper" (the default): -|beta| + c, beta in rad,
+  c = 0.7 (the paper's); "map": what a recovery map scores (``MapReward``):
+  +success_reward on the last step of an episode that ends not fallen and
+  upright (``info["recovered"]``, the map's verdict), -fall_cost on the step
+  that falls, and a small per-step shaping -tilt_cost |beta| dt / duration
+  (over a whole episode, -tilt_cost times its mean tilt in rad);
 - terminated on a fall (beta past the fall angle, or the ball out of the
   wheels, or a non-finite action); truncated at the episode's duration, or
   when Drake's solver fails (``info["solver_error"]``);
@@ -33,6 +38,7 @@ times gym.eval_betas_deg) that the training loop evaluates on.
 """
 
 import math
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -48,6 +54,33 @@ from .recovery import MAX_BETA_DEG, FallDetector, apply_initial_tilt, cos_tilt, 
 from .symmetry import move_observation, symmetry_matrices
 
 ENV_ID = "BallbotRecovery-v0"
+TASKS = ("paper", "map")  # what an episode scores: the paper's reward, or the map's verdict
+
+
+@dataclass(frozen=True)
+class MapReward:
+    """The "map" task's reward: the recovery map's verdict on the episode.
+
+    The map (``maps.run_cell``, ``recovery.EpisodeRunner``) counts a tilt
+    recovered when the episode of ``episode.duration`` ends not fallen and
+    with beta below ``episode.recovered_angle_deg``.  So an episode's return
+    is ``success_reward`` (recovered), ``-fall_cost`` (fell: the episode ends
+    there) or 0 (neither: still tilted at the end, or the solver failed),
+    plus a shaping that sums to -tilt_cost times the episode's mean |beta|
+    (rad) over a whole episode: small against the verdict for tilt_cost of
+    order one or less (beta is below 0.61 rad, the fall angle).
+    """
+
+    success_reward: float = 1.0
+    fall_cost: float = 1.0
+    tilt_cost: float = 1.0
+
+    def __post_init__(self):
+        for name in ("success_reward", "fall_cost", "tilt_cost"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"MapReward.{name} must be a non-negative finite number, "
+                                 f"got {value!r}")
 
 
 class RecoveryReward(LeafSystem):
@@ -63,12 +96,15 @@ class RecoveryReward(LeafSystem):
         output.SetAtIndex(0, self._c - abs(self._tilt.Eval(context)[2]))
 
 
-def build_env_diagram(config: Config):
-    """The compound closed loop with the residual input and a reward port."""
+def build_env_diagram(config: Config, reward_constant: float | None = None):
+    """The compound closed loop with the residual input and a reward port
+    (c - |beta|, c = ``reward_constant``, default the config's)."""
+    if reward_constant is None:
+        reward_constant = config.gym.reward_constant
     builder = DiagramBuilder()
     handles = add_controlled_ballbot(builder, config, "compound")
     export_ports(builder, handles)
-    reward = builder.AddNamedSystem("reward", RecoveryReward(config.gym.reward_constant))
+    reward = builder.AddNamedSystem("reward", RecoveryReward(reward_constant))
     builder.Connect(handles.estimator.GetOutputPort("tilt"), reward.get_input_port(0))
     builder.ExportOutput(reward.get_output_port(0), "reward")
     diagram = builder.Build()
@@ -81,11 +117,22 @@ class BallbotRecoveryEnv(DrakeGymEnv):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, config: Config | str | None = None, render_mode=None):
+    def __init__(self, config: Config | str | None = None, render_mode=None,
+                 task: str = "paper", success_reward: float = 1.0, fall_cost: float = 1.0,
+                 tilt_cost: float = 1.0):
+        """``task``: "paper" (the paper's reward) or "map" (the map's verdict,
+        ``MapReward`` with ``success_reward``, ``fall_cost`` and ``tilt_cost``,
+        which the paper's task ignores)."""
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}: one of {TASKS}")
         if config is None or isinstance(config, str):
             config = load_config(config)
         self.config = config
-        diagram, handles = build_env_diagram(config)
+        self.task = task
+        self._map_reward = (MapReward(success_reward, fall_cost, tilt_cost) if task == "map"
+                            else None)
+        # The map task's shaping reads the reward port as -|beta| (c = 0).
+        diagram, handles = build_env_diagram(config, 0.0 if task == "map" else None)
         self._handles = handles
         self._plant = handles.model.plant
         self._index = StateIndex(self._plant, handles.model.ball, handles.model.body)
@@ -185,7 +232,8 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         context = simulator.get_mutable_context()
         if not np.all(np.isfinite(action)):
             self._fall = "policy_nan"
-            return self._observe(context), 0.0, True, False, self._info(solver_error=False)
+            reward = 0.0 if self._map_reward is None else -self._map_reward.fall_cost
+            return self._observe(context), reward, True, False, self._info(solver_error=False)
         action = np.clip(action, -1.0, 1.0)
         if self._frame is not None:
             action = self._frame.action(self._G, action)
@@ -204,7 +252,22 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         obs = self._observe(context)
         reward = 0.0 if solver_error else float(self.reward(simulator.get_system(), context))
         truncated = solver_error or (not terminated and target >= self._duration - 1e-9)
-        return obs, reward, bool(terminated), bool(truncated), self._info(solver_error)
+        info = self._info(solver_error)
+        if self._map_reward is not None:
+            reward = self._map_step_reward(reward, bool(terminated), bool(truncated), info)
+        return obs, reward, bool(terminated), bool(truncated), info
+
+    def _map_step_reward(self, minus_beta: float, terminated: bool, truncated: bool,
+                         info: dict) -> float:
+        """The map task's reward of a step (``MapReward``); ``minus_beta``: the
+        reward port's -|beta| (0 after a solver failure)."""
+        m = self._map_reward
+        reward = m.tilt_cost * minus_beta * self._step_period / self._duration
+        if terminated:  # a fall (the verdict "fell")
+            reward -= m.fall_cost
+        elif truncated and info["recovered"]:  # the end, upright: "recovered"
+            reward += m.success_reward
+        return reward
 
     def _info(self, solver_error: bool) -> dict:
         q = self._plant_positions()

@@ -22,11 +22,13 @@ Modules, read in this order:
   - pipelined_loop.py  train.async_env: the env stepped (and acting) in its process
   - worker_loop.py     train.env_workers: rounds over N env workers (workers.py)
   - evaluation.py      the fixed evaluation set, evaluate -> EvalResult
+  - curriculum.py      curriculum.enabled: initial tilts at the policy's edge, per direction
   - logs.py            progress.csv, episodes.csv, tensorboard/, learning_curve.png
   - checkpoints.py     checkpoint.pt (save, load, resume), RunState
   - policy_io.py       policy.pt, best_policy.pt, actors/ (PolicyWriter)
   - errors.py          TrainingError
-- ballbot.py         what the Ballbot envs add: registration, env_config, domain
+- ballbot.py         what the Ballbot envs add: registration, env_config, the task
+                     (task.name: the paper's reward or the map's verdict), domain
                      randomisation, the canonical wedge's blend, symmetry augmentation
 
 The networks (``ballbot_drake/networks.py``) and the saved-policy format

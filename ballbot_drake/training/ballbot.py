@@ -8,6 +8,9 @@ gymnasium Box environments.  The Ballbot envs (``ballbot_drake.gym_env``, ids
   (``import_envs``);
 - ``env_config``: a project parameter file, passed as
   ``gym.make(env_id, config=...)`` (``env_kwargs``, ``training_env_factory``);
+- the task (the config's ``task`` section): what an episode scores, the
+  paper's reward or the recovery map's verdict, passed as the env's keyword
+  arguments (``task_kwargs``; none for the paper's, the env's default);
 - domain randomisation (the config's ``domain_randomization`` section,
   ``DomainRandomization``): ``draw_truths`` draws ``variants`` simulated
   robots from its ranges (seeded); ``RandomizedEnv`` holds one
@@ -66,15 +69,26 @@ def env_kwargs(env_id: str, env_config: str) -> dict:
     return {"config": env_config}
 
 
+def task_kwargs(config) -> dict:
+    """The env's keyword arguments for ``config.task`` (a TrainingConfig's):
+    none for the paper's task (the env's default), else the task's name and
+    numbers (``gym_env.BallbotRecoveryEnv``)."""
+    task = config.task
+    if task.name == "paper":
+        return {}
+    return {"task": task.name, "success_reward": task.success_reward,
+            "fall_cost": task.fall_cost, "tilt_cost": task.tilt_cost}
+
+
 def training_env_factory(config):
     """(env id or factory, keyword arguments) for the training env of ``config``
     (a TrainingConfig): the gymnasium id, or ``RandomizedEnv`` under domain
-    randomisation."""
+    randomisation; with the task's keyword arguments (``task_kwargs``)."""
     if config.domain_randomization.variants > 0:
         return functools.partial(RandomizedEnv, config.domain_randomization), {
-            "config": config.env_config or None}
+            "config": config.env_config or None, **task_kwargs(config)}
     kwargs = {"config": config.env_config} if config.env_config else {}
-    return config.env_id, kwargs
+    return config.env_id, {**kwargs, **task_kwargs(config)}
 
 
 def _env_attr(env, name: str):
@@ -138,12 +152,14 @@ class RandomizedEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, dr: DomainRandomization, config: Config | str | None = None):
+    def __init__(self, dr: DomainRandomization, config: Config | str | None = None,
+                 **task):
+        """``task``: the env's task keyword arguments (``task_kwargs``)."""
         from ballbot_drake.gym_env import BallbotRecoveryEnv  # (heavy: Drake)
 
         base = config if isinstance(config, Config) else load_config(config)
         self.draws = draw_truths(dr)
-        self.envs = [BallbotRecoveryEnv(variant_config(base, d)) for d in self.draws]
+        self.envs = [BallbotRecoveryEnv(variant_config(base, d), **task) for d in self.draws]
         first = self.envs[0]
         self.action_space = first.action_space
         self.observation_space = first.observation_space

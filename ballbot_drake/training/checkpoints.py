@@ -108,8 +108,9 @@ def set_rng_states(states: dict, env: gym.Env) -> None:
 
 
 def save_checkpoint(path: Path, config: TrainingConfig, agent, buffer, env: gym.Env,
-                    state: RunState, logs: dict) -> None:
-    """Everything the run needs to go on: ``logs`` is ``RunLogs.rows``."""
+                    state: RunState, logs: dict, extra: dict | None = None) -> None:
+    """Everything the run needs to go on: ``logs`` is ``RunLogs.rows``;
+    ``extra``: more entries (the curriculum's "curriculum", when it is on)."""
     atomic_torch_save({
         "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
         "config": config_to_dict(config),
@@ -119,6 +120,7 @@ def save_checkpoint(path: Path, config: TrainingConfig, agent, buffer, env: gym.
         "counters": state.counters(),
         "losses": dict(state.losses),
         "logs": logs,
+        **(extra or {}),
     }, path)
 
 
@@ -158,8 +160,8 @@ def checkpoint_config(run_dir) -> TrainingConfig:
 
 
 def check_resume_config(config: TrainingConfig, saved: TrainingConfig) -> None:
-    """What defines the run (env, algorithm and its hyper-parameters, seeds)
-    must not change on resume."""
+    """What defines the run (env, algorithm and its hyper-parameters, task,
+    seeds) must not change on resume (the curriculum may)."""
     if config.env_id != saved.env_id:
         raise TrainingError(f"--resume: env '{config.env_id}' differs from the checkpoint's "
                             f"'{saved.env_id}'")
@@ -176,6 +178,12 @@ def check_resume_config(config: TrainingConfig, saved: TrainingConfig) -> None:
         if new != old:
             raise TrainingError(f"--resume: {section}.{f.name} is {new!r}, the checkpoint's "
                                 f"is {old!r}; a resumed run keeps the agent's settings")
+    for f in dataclasses.fields(saved.task):
+        new, old = getattr(config.task, f.name), getattr(saved.task, f.name)
+        if new != old:
+            raise TrainingError(f"--resume: task.{f.name} is {new!r}, the checkpoint's is "
+                                f"{old!r}; a resumed run keeps its task (the replay buffer "
+                                "holds its rewards)")
     for name in ("seed", "eval_seed"):
         new, old = getattr(config.train, name), getattr(saved.train, name)
         if new != old:

@@ -10,8 +10,10 @@ A training YAML file has these parts::
     sac:    {...}                # SACConfig: SAC's (algorithm: sac)
     train:  {...}                # TrainConfig: steps, evaluation, checkpoints, seed
 
-and, for the Ballbot envs, ``env_config`` and ``domain_randomization``
-(training/ballbot.py).
+and, for the Ballbot envs, ``env_config``, ``domain_randomization``, ``task``
+(TaskConfig: what an episode scores, the paper's reward or the map's verdict)
+and ``curriculum`` (CurriculumConfig: initial tilts at the policy's edge)
+(training/ballbot.py, training/curriculum.py).
 
 ``load_training_config(path, overrides)`` returns the defaults overridden by
 the file and then by ``overrides`` (a ``{"ddpg.tau": 0.01}`` mapping, as the
@@ -79,6 +81,11 @@ class DDPGConfig:
     noise_sigma: float = 0.2
     noise_theta: float = 0.15  # OU only
     noise_dt: float = 0.01  # OU only
+    # The noise's sigma piecewise constant in the run's env steps: a list of
+    # [step, sigma] pairs, steps increasing; from each step on, its sigma
+    # (before the first, noise_sigma).  Empty: noise_sigma throughout.  The
+    # authors' code annealed OU's 0.3 so (training/configs/paper_authors.yaml).
+    noise_schedule: list[list[float]] = field(default_factory=list)
     # The first warmup_steps actions: "zero" (env action 0, plus noise),
     # "uniform" (uniform in the Box, plus noise, as SB3) or "actor" (plus noise).
     warmup: str = "zero"
@@ -130,6 +137,7 @@ class TD3Config:
     noise_sigma: float = 0.1  # the paper's N(0, 0.1)
     noise_theta: float = 0.15
     noise_dt: float = 0.01
+    noise_schedule: list[list[float]] = field(default_factory=list)  # as ddpg's
     warmup: str = "uniform"  # SB3: uniform actions before learning_starts
     warmup_steps: int = 100
     learning_starts: int = 100
@@ -218,6 +226,54 @@ class TrainConfig:
     ray_address: str = ""  # with backend ray: host:port, ray://host:port or auto
 
 
+TASKS = ("paper", "map")  # as ballbot_drake.gym_env.TASKS (not imported: Drake)
+CURRICULUM_SOURCES = ("evaluation",)
+
+
+@dataclass
+class TaskConfig:
+    """What a Ballbot episode scores (gym_env.BallbotRecoveryEnv's ``task``).
+
+    "paper": the paper's reward, c - |beta| per step (c = gym.reward_constant
+    of the env_config), episodes from gym.reset_beta_*_deg.  "map": the
+    recovery map's verdict (gym_env.MapReward): success_reward if the episode
+    ends not fallen and upright (beta below episode.recovered_angle_deg at
+    episode.duration, as a map cell's "recovered"), -fall_cost on a fall
+    (which ends it), and a shaping that sums to -tilt_cost times the
+    episode's mean |beta| (rad).  The three numbers are the map task's only."""
+
+    name: str = "paper"
+    success_reward: float = 1.0
+    fall_cost: float = 1.0
+    tilt_cost: float = 1.0
+
+
+@dataclass
+class CurriculumConfig:
+    """Initial tilts drawn at the current policy's recovery edge, per direction
+    (training/curriculum.py).  Off (the default), each episode starts from the
+    env's own draw (gym.reset_beta_*_deg).
+
+    On, the directions are binned by the evaluation set's alphas (the env's
+    gym.eval_alphas_deg); each deterministic evaluation of the loop sets each
+    bin's edge between the largest beta recovered (every smaller one of the
+    bin recovered too) and the next evaluated beta; an episode's alpha is
+    uniform in [0, 360), its beta uniform in [edge - half_width_deg,
+    edge + half_width_deg] of its alpha's bin (the nearest evaluated alpha),
+    clipped to beta_range_deg."""
+
+    enabled: bool = False
+    source: str = "evaluation"  # where the edge comes from (the loop's evaluations)
+    half_width_deg: float = 2.0
+    beta_range_deg: list[float] = field(default_factory=lambda: [1.0, 30.0])
+    # A bin's edge before its first evaluation (a run evaluates at step 0, so
+    # only a curriculum switched on at a --resume starts from it).
+    initial_edge_deg: float = 11.0
+    # This share of the episodes starts from the env's own draw instead
+    # (gym.reset_beta_*_deg), to keep the easy tilts in the buffer.
+    base_fraction: float = 0.0
+
+
 @dataclass
 class TrainingConfig:
     env_id: str = "BallbotRecovery-v0"
@@ -234,6 +290,8 @@ class TrainingConfig:
     sac: SACConfig = field(default_factory=SACConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     domain_randomization: DomainRandomization = field(default_factory=DomainRandomization)
+    task: TaskConfig = field(default_factory=TaskConfig)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
 
 
 # --------------------------------------------------------------------------
@@ -366,12 +424,52 @@ def _check_agent(d, section: str, positive, nonnegative) -> None:
     if hasattr(d, "noise_type"):
         _require(d.noise_type in NOISE_TYPES, f"{section}.noise_type",
                  f"must be one of {NOISE_TYPES}, got {d.noise_type!r}")
+    if hasattr(d, "noise_schedule"):
+        _check_noise_schedule(d.noise_schedule, f"{section}.noise_schedule")
     _require(d.warmup in WARMUP_MODES, f"{section}.warmup",
              f"must be one of {WARMUP_MODES}, got {d.warmup!r}")
     for name in ("warmup_steps", "learning_starts", "critic_burn_in_steps"):
         if hasattr(d, name):
             value = getattr(d, name)
             _require(value >= 0, f"{section}.{name}", f"must be non-negative, got {value}")
+
+
+def _check_noise_schedule(schedule, name: str) -> None:
+    _require(all(len(pair) == 2 and all(_number(v) for v in pair) for pair in schedule), name,
+             f"must be a list of [step, sigma] pairs, got {schedule!r}")
+    steps = [pair[0] for pair in schedule]
+    _require(all(s >= 0 and float(s).is_integer() for s in steps), name,
+             f"must have whole, non-negative steps, got {steps}")
+    _require(all(a < b for a, b in zip(steps, steps[1:])), name,
+             f"must have increasing steps, got {steps}")
+    _require(all(pair[1] >= 0 for pair in schedule), name,
+             f"must have non-negative sigmas, got {[pair[1] for pair in schedule]}")
+
+
+def _check_task(config: TrainingConfig) -> None:
+    task, cur = config.task, config.curriculum
+    _require(task.name in TASKS, "task.name", f"must be one of {TASKS}, got {task.name!r}")
+    for name in ("success_reward", "fall_cost", "tilt_cost"):
+        value = getattr(task, name)
+        _require(_number(value) and value >= 0, f"task.{name}",
+                 f"must be a non-negative finite number, got {value!r}")
+    _require(task.name == "paper" or is_ballbot(config.env_id), "task.name",
+             f"({task.name!r}) is for the Ballbot environments, not '{config.env_id}'")
+    _require(cur.source in CURRICULUM_SOURCES, "curriculum.source",
+             f"must be one of {CURRICULUM_SOURCES}, got {cur.source!r}")
+    _require(_number(cur.half_width_deg) and cur.half_width_deg >= 0,
+             "curriculum.half_width_deg",
+             f"must be a non-negative finite number, got {cur.half_width_deg!r}")
+    lo_hi = cur.beta_range_deg
+    _require(len(lo_hi) == 2 and all(_number(v) for v in lo_hi)
+             and 0 <= lo_hi[0] <= lo_hi[1] <= 60, "curriculum.beta_range_deg",
+             f"must be a range [low, high] within [0, 60] degrees, got {lo_hi!r}")
+    _require(_number(cur.initial_edge_deg) and 0 <= cur.initial_edge_deg <= 60,
+             "curriculum.initial_edge_deg", f"must lie in [0, 60], got {cur.initial_edge_deg!r}")
+    _require(_number(cur.base_fraction) and 0 <= cur.base_fraction <= 1,
+             "curriculum.base_fraction", f"must lie in [0, 1], got {cur.base_fraction!r}")
+    _require(not cur.enabled or is_ballbot(config.env_id), "curriculum.enabled",
+             f"draws initial tilts of the Ballbot environments, not of '{config.env_id}'")
 
 
 def validate_training_config(config: TrainingConfig) -> TrainingConfig:
@@ -409,6 +507,7 @@ def validate_training_config(config: TrainingConfig) -> TrainingConfig:
     _require(dr.variants == 0 or is_ballbot(config.env_id),
              "domain_randomization.variants", "randomises the Ballbot environments only")
 
+    _check_task(config)
     for section in ("ddpg", "td3", "sac"):
         _check_agent(getattr(config, section), section, positive, nonnegative)
     td3, sac = config.td3, config.sac

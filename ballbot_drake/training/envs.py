@@ -8,7 +8,12 @@ import gymnasium as gym
 import numpy as np
 
 from ballbot_drake.params import ConfigError, load_config
-from ballbot_drake.training.ballbot import env_kwargs, import_envs, training_env_factory
+from ballbot_drake.training.ballbot import (
+    env_kwargs,
+    import_envs,
+    task_kwargs,
+    training_env_factory,
+)
 from ballbot_drake.training.config import TrainingConfig
 from ballbot_drake.training.errors import TrainingError
 from ballbot_drake.training.remote_env import SubprocessEnv, allowed_cpus
@@ -17,15 +22,17 @@ from ballbot_drake.typed_yaml import short_error
 
 
 def make_env(env_id: str, env_config: str = "", remote: bool = False,
-             cpu: int | None = None, allocator: str = "system") -> gym.Env:
+             cpu: int | None = None, allocator: str = "system",
+             extra_kwargs: dict | None = None) -> gym.Env:
     """gymnasium.make(env_id), with a clear TrainingError for what DDPG cannot use.
 
     ``env_config``: a project parameter file for the Ballbot envs ("" = defaults).
     ``remote``: build it in a child process (``SubprocessEnv``, for
     ``train.async_env``), kept on CPU ``cpu`` if given, with malloc
-    ``allocator`` (``train.env_allocator``).
+    ``allocator`` (``train.env_allocator``).  ``extra_kwargs``: more of
+    ``gym.make``'s keyword arguments (the task's, ``ballbot.task_kwargs``).
     """
-    kwargs = env_kwargs(env_id, env_config)
+    kwargs = {**env_kwargs(env_id, env_config), **(extra_kwargs or {})}
     import_envs(env_id)
     try:
         if remote:
@@ -83,7 +90,8 @@ def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]
         except RuntimeError as err:  # a worker could not build its env
             raise TrainingError(f"env workers: {short_error(err)}") from None
         check_spaces(pool, config.env_id)
-        return pool, make_env(config.env_id, config.env_config), pool.loop_cpu
+        return pool, make_env(config.env_id, config.env_config,
+                              extra_kwargs=task_kwargs(config)), pool.loop_cpu
     cpus = sorted(allowed_cpus()) if t.async_env and t.pin_cpus else []
     env_cpu, loop_cpu = (cpus[-1], cpus[0]) if len(cpus) >= 2 else (None, None)
     if config.domain_randomization.variants > 0:
@@ -97,7 +105,7 @@ def training_envs(config: TrainingConfig) -> tuple[gym.Env, gym.Env, int | None]
         check_spaces(env, config.env_id)
     else:
         env = make_env(config.env_id, config.env_config, remote=t.async_env, cpu=env_cpu,
-                       allocator=t.env_allocator)
-    eval_env = make_env(config.env_id, config.env_config)
+                       allocator=t.env_allocator, extra_kwargs=task_kwargs(config))
+    eval_env = make_env(config.env_id, config.env_config, extra_kwargs=task_kwargs(config))
     return env, eval_env, loop_cpu
 

@@ -49,11 +49,14 @@ def eval_episodes(env: gym.Env, n_episodes: int, eval_seed: int) -> list[tuple[i
     return [(eval_seed + i, None) for i in range(n_episodes)]
 
 
-def evaluate(act, env: gym.Env, episodes: list[tuple[int, dict]], check=None) -> EvalResult:
+def evaluate(act, env: gym.Env, episodes: list[tuple[int, dict]], check=None,
+             outcomes: list | None = None) -> EvalResult:
     """Runs ``act(obs) -> action`` (deterministic) on each (seed, options).
 
     An action with a NaN or inf ends its episode, which counts as failed.
     ``check``, if given, is called before each step (it may raise to stop).
+    ``outcomes``, if given, gets (options, recovered) appended per episode
+    (the curriculum's edges come from them).
     """
     returns, lengths, recovered = [], [], []
     nonfinite, reports_recovered = 0, False
@@ -78,6 +81,8 @@ def evaluate(act, env: gym.Env, episodes: list[tuple[int, dict]], check=None) ->
         returns.append(total)
         lengths.append(length)
         recovered.append(bool(final_info.get("recovered", False)))
+        if outcomes is not None:
+            outcomes.append((options, recovered[-1]))
     return EvalResult(
         mean_return=float(np.mean(returns)),
         std_return=float(np.std(returns)),

@@ -12,6 +12,10 @@
    an episode end log it and maybe checkpoint;
 5. write the final checkpoint, ``policy.pt`` and ``policy.json``.
 
+With ``curriculum.enabled`` each episode starts at the policy's recovery
+edge in its direction, as the evaluations estimate it
+(training/curriculum.py); the edges are in the checkpoint.
+
 Step 4 is one of three step loops, by the run's mode: ``sync_loop`` (the
 loop's own env), ``pipelined_loop`` (``train.async_env``: the env's own
 process takes the step and computes its action, the loop sends each step's
@@ -71,7 +75,9 @@ from ballbot_drake.training.checkpoints import (
     starting_checkpoint,
 )
 from ballbot_drake.training.config import TrainingConfig
+from ballbot_drake.training.curriculum import Curriculum
 from ballbot_drake.training.envs import training_envs
+from ballbot_drake.training.errors import TrainingError
 from ballbot_drake.training.evaluation import EvalResult, eval_episodes
 from ballbot_drake.training.logs import RunLogs
 from ballbot_drake.training.policy_io import PolicyWriter
@@ -116,6 +122,13 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     eval_set = eval_episodes(eval_env, t.eval_episodes, t.eval_seed)
     augment = symmetry_augmentation(hp.symmetry_augmentation, eval_env, config.env_id,
                                     cls.config_section)  # (in this process, same layout)
+    try:  # the curriculum's bins: the evaluation set's directions (training/curriculum.py)
+        curriculum = (Curriculum(config.curriculum, eval_set, t.seed)
+                      if config.curriculum.enabled else None)
+    except TrainingError:
+        env.close()
+        eval_env.close()
+        raise
 
     # 2. Seeds: one seed drives every generator.
     if t.torch_threads > 0:
@@ -133,6 +146,8 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     buffer = ReplayBuffer(hp.buffer_size, obs_dim, act_dim, np.random.default_rng(buffer_seed))
     if saved is not None:
         state = restore(saved, algorithm, buffer, env)
+        if curriculum is not None:
+            curriculum.load_state_dict(saved.get("curriculum"))
     else:
         state = RunState()
         if force:
@@ -143,7 +158,7 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
     state.start_clock()
     policies = PolicyWriter(run_dir, config, env)
     run = Run(config, algorithm, buffer, env, eval_env, eval_set, augment, state, logs,
-              policies, ckpt_path, progress)
+              policies, ckpt_path, progress, curriculum)
 
     # 4. The step loop of the run's mode.
     if t.env_workers > 0:
@@ -164,7 +179,7 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
 
         # 5. The end: a last evaluation, checkpoint, policy.
         if result is None or logs.last_evaluated_step() != state.step:
-            result = run.evaluate()
+            result = run.evaluate(scheduled=False)
         else:  # evaluated at this step, but the last episode may have ended since
             logs.replot()
         run.checkpoint()

@@ -4,6 +4,12 @@ Each process owns a ``numpy.random.Generator``; ``state_dict()`` holds that
 generator's state and the process's own state (the OU value), so a restored
 process continues with exactly the same samples.  ``reset()`` is called at
 each episode start (Algorithm 1: "Initialize a random process N").
+
+A noise schedule (``ddpg.noise_schedule``: [step, sigma] pairs) makes sigma
+piecewise constant in the run's env steps (``scheduled_sigma``);
+``plan_action`` sets it before each step's draw, so it is a function of the
+step alone: a resumed run (whose checkpoint has the step and the config)
+goes on with the same sigma.
 """
 
 import math
@@ -90,6 +96,17 @@ def make_noise(
     raise ValueError(f"unknown noise type {noise_type!r} (gaussian, ou or none)")
 
 
+def scheduled_sigma(sigma: float, schedule, step: int) -> float:
+    """The sigma of step ``step`` (0-based, the steps taken before it):
+    that of the last [from_step, sigma] pair of ``schedule`` with from_step
+    <= step, or ``sigma`` before the first (and for an empty schedule)."""
+    for from_step, value in schedule:
+        if step < from_step:
+            break
+        sigma = value
+    return float(sigma)
+
+
 def plan_action(agent, at_step: int, noise, uniform_unit) -> tuple[np.ndarray | None, np.ndarray]:
     """The normalised action of step ``at_step`` as (fixed action, None) in
     the warm-up, or (None, noise for the actor's action) after it (warm-up
@@ -98,6 +115,9 @@ def plan_action(agent, at_step: int, noise, uniform_unit) -> tuple[np.ndarray | 
     "uniform"): the single-env loop passes its own streams, each env
     worker's lane its episode's (training/workers.py)."""
     d = agent.config
+    schedule = getattr(d, "noise_schedule", None)
+    if schedule and hasattr(noise, "sigma"):
+        noise.sigma = scheduled_sigma(d.noise_sigma, schedule, at_step)
     if at_step < d.warmup_steps and d.warmup != "actor":
         if d.warmup == "zero":  # env action 0: for a residual env, the controller alone
             base = np.clip(agent.unscale_action(np.zeros(agent.act_dim)), -1.0, 1.0)

@@ -15,7 +15,9 @@ acts and collects transitions its own way; what they do alike is here:
   of progress.csv, best_policy.pt when it is the best so far (and
   actors/step_NNNNNN.pt with ``train.keep_evaluated_actors``);
 - ``new_episode`` / ``end_episode``: episode k is reset with ``seed + k``
-  (and the noise process reset); a row of episodes.csv;
+  (and the noise process reset), from the curriculum's start for it when
+  there is one (``reset_options``, training/curriculum.py); a row of
+  episodes.csv;
 - ``checkpoint`` / ``maybe_checkpoint``: checkpoint.pt, at the first episode
   end (the worker loop: round end) after each ``train.checkpoint_every``;
 - ``stop``: Ctrl-C (``StopRequest``), checked before each step.
@@ -35,6 +37,7 @@ from tqdm import tqdm
 
 from ballbot_drake.training.checkpoints import ACTORS_DIR, RunState, save_checkpoint
 from ballbot_drake.training.config import TrainingConfig
+from ballbot_drake.training.curriculum import mean_edge
 from ballbot_drake.training.evaluation import EvalResult, evaluate
 from ballbot_drake.training.logs import RunLogs, StepRate, scalar_info
 from ballbot_drake.training.noise import plan_action
@@ -60,8 +63,9 @@ class Run:
     def __init__(self, config: TrainingConfig, algorithm: OffPolicyAlgorithm,
                  buffer: ReplayBuffer, env, eval_env, eval_set: list, augment,
                  state: RunState, logs: RunLogs, policies: PolicyWriter, checkpoint_path: Path,
-                 progress: bool):
+                 progress: bool, curriculum=None):
         self.config, self.algorithm, self.buffer = config, algorithm, buffer
+        self.curriculum = curriculum  # a curriculum.Curriculum, or None
         self.hp = algorithm.config  # its hyper-parameters (batch_size, learning_starts, ...)
         self.env, self.eval_env, self.eval_set, self.augment = env, eval_env, eval_set, augment
         self.state, self.logs, self.policies = state, logs, policies
@@ -80,10 +84,16 @@ class Run:
         """Resets the env for the run's next episode (Algorithm 1: a new
         episode, a new noise process)."""
         state = self.state
-        obs, _ = self.env.reset(seed=self.config.train.seed + state.episodes_started)
+        obs, _ = self.env.reset(seed=self.config.train.seed + state.episodes_started,
+                                options=self.reset_options(state.episodes_started))
         state.episodes_started += 1
         self.algorithm.noise.reset()
         return Episode(obs)
+
+    def reset_options(self, episode: int) -> dict | None:
+        """Episode ``episode``'s reset options: the curriculum's start, or None
+        (the env's own draw)."""
+        return None if self.curriculum is None else self.curriculum.reset_options(episode)
 
     def plan_action(self, at_step: int) -> tuple[np.ndarray | None, np.ndarray]:
         """``noise.plan_action`` with the algorithm's noise and the env's action space."""
@@ -124,19 +134,28 @@ class Run:
 
     # ---- evaluations and checkpoints -------------------------------------
 
-    def evaluate(self) -> EvalResult:
+    def evaluate(self, scheduled: bool = True) -> EvalResult:
         """An evaluation of the actor (no noise) on the fixed set: a progress row,
-        the learning curve redrawn, best_policy.pt when it is the best so far."""
+        the learning curve redrawn, best_policy.pt when it is the best so far.
+        ``scheduled`` (the evaluations at step 0 and every eval_every steps,
+        not the extra one at a run's end, which a resumed run would not
+        have had): the curriculum's edges move to its verdicts."""
         algorithm, state, policies = self.algorithm, self.state, self.policies
+        outcomes = [] if self.curriculum is not None else None
         result = evaluate(lambda o: algorithm.act(o, noise=False), self.eval_env,
-                          self.eval_set, check=self.stop.check)
+                          self.eval_set, check=self.stop.check, outcomes=outcomes)
+        extra = {}
+        if self.curriculum is not None:
+            if scheduled:
+                self.curriculum.update(outcomes)
+            extra["curriculum_mean_edge_deg"] = mean_edge(self.curriculum)
         self.logs.evaluation({
             "step": state.step, "episodes": state.episodes_done,
             "wall_time": round(state.wall_time(), 3), "steps_per_s": self.rate.per_s(state.step),
             "eval_mean_return": result.mean_return, "eval_std_return": result.std_return,
             "eval_recovered_fraction": result.recovered_fraction,
             "eval_nonfinite_episodes": result.nonfinite_episodes,
-            **state.losses, "n_updates": algorithm.n_updates})
+            **state.losses, "n_updates": algorithm.n_updates, **extra})
         if self.config.train.keep_evaluated_actors:
             policies.write(f"{ACTORS_DIR}/step_{state.step:06d}", algorithm, state,
                            evaluation=dataclasses.asdict(result),
@@ -155,8 +174,11 @@ class Run:
         return result
 
     def checkpoint(self) -> None:
+        extra = None
+        if self.curriculum is not None:
+            extra = {"curriculum": self.curriculum.state_dict()}
         save_checkpoint(self.checkpoint_path, self.config, self.algorithm, self.buffer,
-                        self.env, self.state, self.logs.rows)
+                        self.env, self.state, self.logs.rows, extra)
 
     def maybe_checkpoint(self) -> None:
         """A checkpoint if the run has passed the next multiple of checkpoint_every."""

@@ -65,7 +65,8 @@ def _rounds(run: Run, lanes: list[Lane], turns: list[int]) -> EvalResult | None:
         for lane in lanes:  # a new episode where one ended; a step for every idle worker
             if lane.in_flight == 0 and state.step + outstanding < t.total_steps:
                 if lane.need_reset:
-                    lane.start(t.seed, state.episodes_started, algorithm)
+                    lane.start(t.seed, state.episodes_started, algorithm,
+                               run.reset_options(state.episodes_started))
                     state.episodes_started += 1
                 send(lane, outstanding)
                 outstanding += 1

@@ -205,9 +205,10 @@ class Lane:
         self.version = None  # the actor weights the worker has
         self.ep_return, self.ep_length = 0.0, 0
 
-    def start(self, seed: int, episode: int, agent) -> None:
-        """Resets the worker for episode ``episode`` (reset seed ``seed + episode``)."""
-        self.obs, _ = self.worker.reset(seed=seed + episode)
+    def start(self, seed: int, episode: int, agent, options: dict | None = None) -> None:
+        """Resets the worker for episode ``episode`` (reset seed ``seed + episode``,
+        reset ``options``: the curriculum's start, or None)."""
+        self.obs, _ = self.worker.reset(seed=seed + episode, options=options)
         self.rng = episode_rng(seed, episode)
         self.noise = agent.make_noise(self.rng)
         self.need_reset, self.in_flight = False, 0
