@@ -22,23 +22,31 @@ normal forces from the body's acceleration (its Newton equation), so every
 constraint is a function of the collocation state and input.
 
 What makes it an upper bound, and what does not (docs/results.md):
-- relaxations (the bound may be higher than any controller reaches): the
-  drives may add a torque about the body's axis (the ball spins about it,
-  the body counter-spins; nothing in the plane changes) to share the
-  traction among the wheels; torque is commanded directly, not through the
-  drives' speed loop; the whole
+- relaxations (the bound may be higher than any controller reaches): torque
+  is commanded directly, not through the drives' speed loop; the whole
   torque history is known in advance (no feedback delay, no estimator, no
   sampling); static friction coefficients; massless wheels and rollers;
   rigid contacts (no compliance, no wheel bouncing);
 - restrictions (the bound may be lower than the true limit): the motion stays
   in the plane of alpha (no yaw, no sideways excursion), the ball rolls
   without slipping on the floor, and a local solver's "infeasible" is not a
-  proof; the search keeps the largest beta the solver could reach.
+  proof; the search keeps the largest beta the solver could reach, from
+  several starts with two solvers (``robust_check``).
+
+The drives may not add a torque about the body's axis
+(``BoundSettings.yaw_torque_max`` = 0).  Such a torque was once allowed as
+"free" (the ball spins, the body counter-spins, nothing in the plane
+changes); it is not: the body's axis is tilted by the tilt itself, so a
+torque about it has a horizontal part, sin(tilt) of it, about the plane's
+own horizontal, which rolls the ball and tips the body out of the plane; and
+the body's counter-spin turns the wheels under the tilt.  Between the
+wheels the plans that used it fell in 3-D (docs/results.md, "The limit
+between the wheels").
 """
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.math import cos, sin
@@ -49,6 +57,7 @@ from tqdm import tqdm
 
 from .control.kinematics import virtual_from_motor
 from .control.lqr import design_lqr
+from .controllers.plan_torques import PlanTorquesController
 from .controllers.tracker import Tracker
 from .params import Config
 from .planar import PlanarBallbot_, accelerations, planar_params
@@ -56,9 +65,19 @@ from .recovery import EpisodeRunner
 from .sdf import wheel_geometry
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
-# N m: the largest torque about the body's axis the drives may add (the ball
-# then spins about it; a bound on a variable that would otherwise be free).
-YAW_TORQUE_MAX = 50.0
+# Bounds on the collocation's variables, far outside any recovery: the ball's
+# angle (rad: 60 rad is 7.5 m of rolling), the body's tilt relative to it, their
+# rates (rad/s), and the accelerations (rad/s^2).
+STATE_BOUNDS = np.array([60.0, 60.0, 100.0, 100.0])
+QDD_BOUND = 1.0e4
+# A constraint is met when violated by at most this (the rows are scaled to
+# order one: forces by a wheel's load, torques by the current limit).
+FEASIBILITY_TOL = 1e-6
+# The knots' refinement stops here (each solve then takes minutes).
+MAX_KNOTS = 61
+# s: the lengths of the LQR's motion tried as first guesses (the solvers
+# succeed from some and not others, differently in each direction).
+GUESS_S = (2.5, 2.0, 3.0)
 
 
 @dataclass(frozen=True)
@@ -70,9 +89,20 @@ class BoundSettings:
     max_step_s: float = 0.1  # the horizon is at most (knots - 1) * max_step_s
     final_tilt_deg: float = 0.0  # upright at the end, at rest
     solver: str = "snopt"
-    tolerance_deg: float = 0.5  # the refinement's step above the scan's largest success
+    tolerance_deg: float = 0.25  # the refinement's step above the scan's largest success
     # A solve that has not converged by then counts as infeasible.
     max_major_iterations: int = 500
+    # N m: the torque about the body's axis the drives may add.  0: such a
+    # torque is not free in 3-D (docs/results.md, "The limit between the
+    # wheels"): about the tilted axis it turns the body out of the plane.
+    yaw_torque_max: float = 0.0
+    # Each tilt from several starts and with both solvers (``robust_check``).
+    multistart: bool = True
+    # Repeat the refinement with 2 k - 1 knots until the figure stops moving.
+    refine_knots: bool = True
+    # s: the length of the LQR's motion that is the first guess (``robust_check``
+    # tries each of ``GUESS_S``).
+    guess_s: float = 2.5
 
 
 class WheelLoads:
@@ -114,6 +144,10 @@ class WheelLoads:
         self.w0 = motor.no_load_speed
         self.limit = motor.current_torque_limit
         self.wheel_load = self.p.m_body * self.p.g / 3  # N, a wheel's share at rest
+        # The planar torque cannot exceed what the current limit allows the
+        # most loaded drive, whatever the torque about the axis: a loose bound
+        # (three times the planar-only one) for the solver.
+        self.tau_bound = 3.0 * self.limit / (r_w * float(np.max(np.abs(self.F_per_tau))))
         self.floor_load = (self.p.m_body + self.p.m_ball) * self.p.g
 
     def forces(self, x, tau, qdd=None, yaw=0.0):
@@ -247,6 +281,12 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
     prog.AddLinearConstraint(xf[0] + xf[1] >= -final)
     prog.AddBoundingBoxConstraint(0.0, 0.0, xf[2:4])
     p = loads.p
+    # Every variable bounded (generously: no bound is active in a recovery),
+    # which interior-point solvers need to converge reliably.
+    for k in range(settings.knots):
+        x = dircol.state(k)
+        prog.AddBoundingBoxConstraint(-STATE_BOUNDS, STATE_BOUNDS, x)
+        prog.AddBoundingBoxConstraint(-loads.tau_bound, loads.tau_bound, dircol.input(k))
     yaws = []
     for k in range(settings.knots):
         # The accelerations at each knot are decision variables tied to the
@@ -254,11 +294,12 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
         # symbolic expression that Drake evaluates and differentiates in C++.
         x, tau = dircol.state(k), dircol.input(k)[0]
         qdd = prog.NewContinuousVariables(2, f"qdd{k}")
+        prog.AddBoundingBoxConstraint(-QDD_BOUND, QDD_BOUND, qdd)
         for row in dynamics_residual(p, x, tau, qdd):
             prog.AddConstraint(row / p.gamma1, 0.0, 0.0)
         yaw = prog.NewContinuousVariables(1, f"yaw{k}")[0]
         yaws.append(yaw)
-        prog.AddBoundingBoxConstraint(-YAW_TORQUE_MAX, YAW_TORQUE_MAX, yaw)
+        prog.AddBoundingBoxConstraint(-settings.yaw_torque_max, settings.yaw_torque_max, yaw)
         for row in loads.rows(x, tau, qdd, yaw):
             prog.AddConstraint(row, 0.0, np.inf)
     # Any feasible motion will do; a small effort cost keeps it smooth.
@@ -269,7 +310,7 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
             PiecewisePolynomial.FirstOrderHold(guess.time, guess.torque[None, :] * scale),
             PiecewisePolynomial.FirstOrderHold(guess.time, guess.state * scale))
     else:
-        times, states, torques = lqr_guess(config, loads.p, x0, duration=2.5)
+        times, states, torques = lqr_guess(config, loads.p, x0, duration=settings.guess_s)
         dircol.SetInitialTrajectory(
             PiecewisePolynomial.FirstOrderHold(times, torques[None, :]),
             PiecewisePolynomial.FirstOrderHold(times, states))
@@ -279,12 +320,18 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
         options.SetOption(SnoptSolver.id(), "Major iterations limit",
                           settings.max_major_iterations)
     else:
-        options.SetOption(IpoptSolver.id(), "max_iter", 10 * settings.max_major_iterations)
+        options.SetOption(IpoptSolver.id(), "max_iter", settings.max_major_iterations)
     result = solver.Solve(prog, None, options)
     wall = time.perf_counter() - start
     ok = result.is_success()
-    out = BoundResult(alpha_deg, beta_deg, ok, settings.solver,
-                      str(result.get_solution_result()).split(".")[-1], wall)
+    status = str(result.get_solution_result()).split(".")[-1]
+    bad = [] if ok else result.GetInfeasibleConstraintNames(prog, FEASIBILITY_TOL)
+    if not ok and not bad:
+        # The solver stopped short of optimality (its iteration limit) at a
+        # point that meets every constraint: for this question (is there a
+        # recovery?) that point is as good a certificate as an optimum.
+        ok, status = True, f"feasible ({status})"
+    out = BoundResult(alpha_deg, beta_deg, ok, settings.solver, status, wall)
     if ok:
         times = dircol.GetSampleTimes(result)
         out.time = np.asarray(times)
@@ -294,63 +341,143 @@ def check_recovery(config: Config, alpha_deg: float, beta_deg: float,
     return out
 
 
+def other_solver(name: str) -> str:
+    return "ipopt" if name == "snopt" else "snopt"
+
+
+def robust_check(config: Config, alpha_deg: float, beta_deg: float,
+                 settings: BoundSettings = BoundSettings(),
+                 guesses: tuple = (), checks: list | None = None,
+                 lqr_start: bool = True) -> BoundResult:
+    """``check_recovery`` from several starts until one succeeds: each of
+    ``guesses`` (plans at other tilts or directions, scaled to this tilt)
+    with ``settings.solver`` and then the other solver, then the LQR's motion
+    over each length of ``GUESS_S`` with ``settings.solver`` and over the
+    first with the other solver (the LQR's starts are left out when
+    ``lqr_start`` is False and there is a guess).  Without
+    ``settings.multistart``: ``settings.solver`` from the first start only.
+    Every solve is appended to ``checks``; the first success is returned,
+    else the last failure."""
+    first, other = settings.solver, other_solver(settings.solver)
+    plans = [g for g in guesses if g is not None and g.feasible]
+    attempts = [(g, solver) for g in plans for solver in (first, other)]
+    if lqr_start or not plans:
+        attempts += [(duration, first) for duration in GUESS_S] + [(GUESS_S[0], other)]
+    if not settings.multistart:
+        attempts = attempts[:1]
+    result = None
+    for start, solver in attempts:
+        s = replace(settings, solver=solver)
+        if isinstance(start, float):
+            s, start = replace(s, guess_s=start), None
+        result = check_recovery(config, alpha_deg, beta_deg, s, guess=start)
+        if checks is not None:
+            checks.append(result)
+        if result.feasible:
+            return result
+    return result
+
+
 def beta_bound(config: Config, alpha_deg: float, settings: BoundSettings = BoundSettings(),
-               high_deg: float = 30.0, step_deg: float = 2.0, give_up_after: int = 3,
-               progress=None) -> dict:
+               high_deg: float = 30.0, step_deg: float = 2.0, give_up_after: int = 2,
+               progress=None, guesses: tuple = (), start_deg: float | None = None) -> dict:
     """The largest beta from which a recovery was found.
 
-    A local solver's failure is not a proof of infeasibility, and SNOPT does
-    fail on some feasible problems (its iteration limit) while solving
-    larger tilts, so the search does not bisect: it scans beta = step,
-    2 step, ... (each from the LQR's guess, then from the last trajectory
-    found if that fails) until ``give_up_after`` tilts in a row fail, then
-    refines above the largest success by ``settings.tolerance_deg``.  Every
-    success is a certificate (a trajectory meeting every constraint of the
-    model); the result is the largest certified tilt, and
-    ``beta_infeasible_deg`` the smallest tilt above it that failed.
+    A local solver's failure is not a proof of infeasibility, so the search
+    does not bisect and does not trust one solve: every tilt is tried from
+    several starts with both solvers (``robust_check``: the last success's
+    plan, any ``guesses``, the LQR's motion).  It scans beta = start,
+    start + step, ... (start: ``start_deg``, default ``step_deg``) until
+    ``give_up_after`` tilts in a row fail, then refines above the largest
+    success by ``settings.tolerance_deg``; a tilt below the result
+    that failed is retried from the plan of the success above it, and is
+    reported in ``failed_below_deg`` if it still fails.  With
+    ``settings.refine_knots``, the refinement is repeated with 2 k - 1 knots
+    (from the coarser plan) until the figure stops moving.  Every success is
+    a certificate (a trajectory meeting every constraint of the model); the
+    result is the largest certified tilt, ``beta_infeasible_deg`` the
+    smallest tilt above it that failed.
     """
-    checks = []
+    checks: list = []
 
-    def attempt(beta, best):
-        r = check_recovery(config, alpha_deg, beta, settings)
-        checks.append(r)
-        if not r.feasible and best is not None:
-            r = check_recovery(config, alpha_deg, beta, settings, guess=best)
-            checks.append(r)
+    def attempt(beta, best, s):
+        # On finer knots than the scan's, from the coarser plans only.
+        r = robust_check(config, alpha_deg, beta, s, (best, *guesses), checks,
+                         lqr_start=s.knots == settings.knots)
         if progress is not None:
             progress(r)
         return r
 
-    best, failed_above, fails = None, None, 0
-    beta = step_deg
+    successes: dict[float, BoundResult] = {}
+    failures: list[float] = []
+    best, fails = None, 0
+    beta = step_deg if start_deg is None else start_deg
     while beta <= high_deg + 1e-9 and fails < give_up_after:
-        r = attempt(beta, best)
+        r = attempt(beta, best, settings)
         if r.feasible:
-            best, fails, failed_above = r, 0, None
+            best, fails = r, 0
+            successes[beta] = r
         else:
             fails += 1
-            failed_above = beta if failed_above is None else failed_above
+            failures.append(beta)
         beta += step_deg
+    base = {"alpha_deg": float(alpha_deg), "solver": settings.solver,
+            "yaw_torque_max": settings.yaw_torque_max}
     if best is None:
-        return {"alpha_deg": float(alpha_deg), "beta_bound_deg": 0.0,
-                "beta_infeasible_deg": float(step_deg), "solver": settings.solver,
-                "checks": len(checks), "wall_s": float(sum(c.wall_s for c in checks)),
-                "trajectory": None}
-    lo = best.beta_deg
-    top = failed_above if failed_above is not None else high_deg
-    beta = lo + settings.tolerance_deg
-    while beta < top - 1e-9:
-        r = attempt(beta, best)
-        if r.feasible:
-            best, lo = r, beta
-        else:
-            top = beta
+        return base | {"beta_bound_deg": 0.0, "beta_infeasible_deg": float(step_deg),
+                       "knots": settings.knots, "failed_below_deg": [],
+                       "checks": len(checks),
+                       "wall_s": float(sum(c.wall_s for c in checks)), "trajectory": None}
+
+    def refine(best, s, top, recheck):
+        """Up from best's tilt by the tolerance while it succeeds (from best's
+        plan); with ``recheck`` (other knots), best's tilt first, and down
+        from it while that fails."""
+        lo = best.beta_deg
+        if recheck:
+            r = attempt(lo, best, s)
+            while not r.feasible and lo - s.tolerance_deg > 0:
+                top, lo = lo, lo - s.tolerance_deg
+                r = attempt(lo, best, s)
+            if not r.feasible:
+                return None, lo
+            best = r
+        beta = lo + s.tolerance_deg
+        while beta < top - 1e-9:
+            r = attempt(beta, best, s)
+            if not r.feasible:
+                return best, beta
+            best = r
+            beta += s.tolerance_deg
+        return best, top
+
+    top = min([f for f in failures if f > best.beta_deg], default=high_deg)
+    best, top = refine(best, settings, top, False)
+    s = settings
+    while s.refine_knots and s.knots < MAX_KNOTS and best is not None:
+        finer = replace(s, knots=2 * s.knots - 1)
+        fine_best, fine_top = refine(best, finer, top + finer.tolerance_deg, True)
+        moved = fine_best is None or abs(fine_best.beta_deg - best.beta_deg) > 1e-9
+        if fine_best is not None:
+            best, top, s = fine_best, fine_top, finer
+        if not moved:
             break
-        beta += settings.tolerance_deg
-    return {"alpha_deg": float(alpha_deg), "beta_bound_deg": float(lo),
-            "beta_infeasible_deg": float(top), "solver": settings.solver,
-            "checks": len(checks), "wall_s": float(sum(c.wall_s for c in checks)),
-            "trajectory": best}
+    if best is None:
+        return base | {"beta_bound_deg": 0.0, "beta_infeasible_deg": float(step_deg),
+                       "knots": s.knots, "failed_below_deg": [], "checks": len(checks),
+                       "wall_s": float(sum(c.wall_s for c in checks)), "trajectory": None}
+    # A failure below the result: retried from the plan just above it.
+    failed_below = []
+    for f in sorted(f for f in failures if f < best.beta_deg):
+        above = min((b for b in successes if b > f), default=None)
+        r = robust_check(config, alpha_deg, f, s,
+                         (successes.get(above), best, *guesses), checks)
+        if not r.feasible:
+            failed_below.append(float(f))
+    return base | {"beta_bound_deg": float(best.beta_deg), "beta_infeasible_deg": float(top),
+                   "knots": s.knots, "failed_below_deg": failed_below,
+                   "checks": len(checks), "wall_s": float(sum(c.wall_s for c in checks)),
+                   "trajectory": best}
 
 
 def symmetric_alpha(config: Config, alpha_deg: float) -> float:
@@ -370,41 +497,85 @@ def symmetric_alpha(config: Config, alpha_deg: float) -> float:
 
 
 def replay_check(config: Config, row: dict, settings: BoundSettings = BoundSettings(),
-                 margin_deg: float = 1.0, yaw: bool = False) -> dict:
+                 margin_deg: float = 1.0, yaw: bool = False,
+                 edge_step_deg: float | None = 0.5) -> dict:
     """The optimised trajectory from the bound minus ``margin_deg`` (solved
     from the bound's own trajectory, ``row["trajectory"]``), replayed in the
     3-D simulation (``replay``, with the plan's yaw torque if ``yaw``): did
-    it recover?"""
+    it recover?  With ``edge_step_deg``, also ``replay_edge_deg``: the
+    largest tilt on that step below the bound whose plan recovers in 3-D
+    (``replay_edge``)."""
     beta = row["beta_bound_deg"] - margin_deg
     if beta <= 0:
         return {"replay_beta_deg": beta, "replay_recovered": None}
-    traj = check_recovery(config, row["alpha_deg"], beta, settings, guess=row.get("trajectory"))
+    settings = replace(settings, knots=row.get("knots", settings.knots))
+    traj = robust_check(config, row["alpha_deg"], beta, settings, (row.get("trajectory"),))
     if not traj.feasible:
         return {"replay_beta_deg": beta, "replay_recovered": None,
                 "replay_note": f"no trajectory at {beta:.2f} deg ({traj.status})"}
     episode = replay(config, row["alpha_deg"], traj, yaw=yaw)
-    return {"replay_beta_deg": beta, "replay_recovered": episode.recovered,
-            "replay_fall_reason": episode.fall_reason,
-            "replay_max_tilt_deg": episode.max_tilt_deg, "replay_yaw": yaw,
-            "replay_yaw_torque_max": float(np.max(np.abs(traj.yaw_torque)))}
+    out = {"replay_beta_deg": beta, "replay_recovered": episode.recovered,
+           "replay_fall_reason": episode.fall_reason,
+           "replay_max_tilt_deg": episode.max_tilt_deg, "replay_yaw": yaw,
+           "replay_yaw_torque_max": float(np.max(np.abs(traj.yaw_torque)))}
+    if edge_step_deg:
+        out["replay_edge_deg"] = replay_edge(config, row, settings, traj, episode.recovered,
+                                             margin_deg, edge_step_deg, yaw)
+    return out
+
+
+def replay_edge(config: Config, row: dict, settings: BoundSettings, plan: BoundResult,
+                recovered: bool, margin_deg: float, step_deg: float, yaw: bool,
+                max_margin_deg: float = 3.0) -> float | None:
+    """The largest tilt, on steps of ``step_deg`` below the bound, from which
+    the bound's plan recovers when replayed in 3-D: up from ``plan`` (at the
+    bound minus ``margin_deg``) if that recovered, else down, to at most
+    ``max_margin_deg`` below the bound (None: none there)."""
+    bound = row["beta_bound_deg"]
+    found = plan.beta_deg if recovered else None
+    guess = plan
+    k = 1
+    while True:
+        margin = margin_deg - k * step_deg if recovered else margin_deg + k * step_deg
+        if margin < -1e-9 or margin > max_margin_deg + 1e-9:
+            return found
+        beta = bound - margin
+        traj = robust_check(config, row["alpha_deg"], beta, settings, (guess,))
+        if not traj.feasible:
+            return found
+        guess = traj
+        ok = replay(config, row["alpha_deg"], traj, yaw=yaw).recovered
+        if recovered and not ok:
+            return found
+        if ok:
+            found = beta
+            if not recovered:
+                return found
+        k += 1
 
 
 def bound_directions(config: Config, alpha_step: float,
                      settings: BoundSettings = BoundSettings(), high_deg: float = 30.0,
                      progress: bool = True, check_replay: bool = False,
-                     replay_yaw: bool = False) -> list[dict]:
+                     replay_yaw: bool = False, start_deg: float | None = None,
+                     fold: bool = True) -> list[dict]:
     """``beta_bound`` for alpha = 0, step, ... < 360, each symmetric
-    direction solved once (``symmetric_alpha``); with ``check_replay``, each
-    also replayed 1 deg below its bound (``replay_check``, with the plan's
-    yaw torque if ``replay_yaw``)."""
+    direction solved once (``symmetric_alpha``), or with ``fold`` False
+    every direction (to show that the images agree); with ``check_replay``,
+    each also replayed 1 deg below its bound (``replay_check``, with the
+    plan's yaw torque if ``replay_yaw``)."""
     alphas = [k * alpha_step for k in range(int(round(360.0 / alpha_step)))]
     solved: dict[float, dict] = {}
-    todo = sorted({round(symmetric_alpha(config, a), 9) for a in alphas})
+
+    def source(a):
+        return round(symmetric_alpha(config, a) if fold else a, 9)
+
+    todo = sorted({source(a) for a in alphas})
     bar = None
     if progress:
         bar = tqdm(total=len(todo), desc="bound directions", unit="dir")
     for a in todo:
-        row = beta_bound(config, a, settings, high_deg=high_deg)
+        row = beta_bound(config, a, settings, high_deg=high_deg, start_deg=start_deg)
         if check_replay:
             row |= replay_check(config, row, settings, yaw=replay_yaw)
         row.pop("trajectory")
@@ -415,7 +586,7 @@ def bound_directions(config: Config, alpha_step: float,
         bar.close()
     rows = []
     for a in alphas:
-        src = solved[round(symmetric_alpha(config, a), 9)]
+        src = solved[source(a)]
         rows.append(src | {"alpha_deg": float(a), "solved_at_alpha_deg": src["alpha_deg"]})
     return rows
 
@@ -442,3 +613,23 @@ def yaw_speed_per_torque(config: Config, alpha_deg: float) -> float:
     spin_row = virtual_from_motor(config.robot)[2]
     motor_per_yaw = config.robot.wheel_radius * WheelLoads(config, alpha_deg).F_per_yaw
     return float(spin_row @ motor_per_yaw) / config.motor.speed_gain
+
+
+def plan_motor_torques(config: Config, alpha_deg: float, result: "BoundResult",
+                       yaw: bool = True) -> np.ndarray:
+    """3 x knots: each drive's torque along the plan (``WheelLoads``:
+    r_w F_i), with the plan's torque about the body's axis if ``yaw``."""
+    loads = WheelLoads(config, alpha_deg)
+    yaw_torque = result.yaw_torque if yaw and result.yaw_torque is not None else 0.0 * result.torque
+    return config.robot.wheel_radius * (np.outer(loads.F_per_tau, result.torque)
+                                        + np.outer(loads.F_per_yaw, yaw_torque))
+
+
+def open_loop(config: Config, alpha_deg: float, result: "BoundResult",
+              duration_s: float = 0.3, yaw: bool = True):
+    """The plan's motor torques applied without feedback in the 3-D
+    simulation for ``duration_s`` (``controllers.plan_torques``): an
+    EpisodeResult with its trajectory (does the robot move as planned?)."""
+    runner = EpisodeRunner(config, PlanTorquesController(
+        plan_motor_torques(config, alpha_deg, result, yaw), result.time))
+    return runner.run(alpha_deg, result.beta_deg, duration_s)

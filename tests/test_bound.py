@@ -87,14 +87,15 @@ def test_bound_cli_json_line():
     (2 deg on 11 knots: the scan's first step, and --beta-max 3 with
     --tolerance 1 leaves nothing to refine) keeps the command quick."""
     proc = _bound_cli("--alpha", "90", "--json", "--knots", "11", "--tolerance", "1",
-                      "--beta-max", "3")
+                      "--beta-max", "3", "--no-knot-refinement")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 1
     row = json.loads(lines[0])
     assert {"alpha_deg", "beta_bound_deg", "beta_infeasible_deg", "solver", "checks"} <= set(row)
     assert row["solver"] == "snopt" and row["alpha_deg"] == 90.0
-    assert row["beta_bound_deg"] == 2.0 and row["checks"] == 1
+    assert row["beta_bound_deg"] == 2.0 and row["checks"] == 1 and row["knots"] == 11
+    assert row["yaw_torque_max"] == 0.0 and row["failed_below_deg"] == []
 
 
 def exit_code(args) -> int:
@@ -113,6 +114,8 @@ def exit_code(args) -> int:
     (("--alpha-step", "30"), "--out"),
     (("--alpha", "0", "--alpha-step", "30"), "not allowed"),
     (("--alpha", "0", "--replay-yaw"), "--replay-yaw goes with --replay"),
+    (("--alpha", "0", "--yaw-torque-max", "-1"), "--yaw-torque-max"),
+    (("--alpha", "0", "--beta-start", "40"), "--beta-start"),
 ])
 def test_bound_bad_settings_exit_2_one_line(args, says, capsys):
     """In this process (as tests/test_cli.py's bad input); the process's own
@@ -154,3 +157,52 @@ def test_replay_with_yaw_gives_the_plans_torque_about_the_body_axis(config):
         else:
             np.testing.assert_allclose(torque, 0.0, atol=1e-3)
             assert abs(spin) < 1e-3
+
+
+def test_symmetric_directions_agree_near_the_edge(config):
+    """120 and 0 deg are one direction under the robot's 120-degree turn: the
+    same program up to the order of the wheels' rows.  Both are feasible just
+    below the bound between the wheels (15.5 deg at 31 knots, docs/results.md)
+    and infeasible just above it, and their plans agree."""
+    from dataclasses import replace
+
+    from ballbot_drake.bound import BoundSettings, robust_check
+
+    settings = BoundSettings(solver="ipopt")
+    below = [robust_check(config, a, 15.25, settings) for a in (120.0, 0.0)]
+    assert all(r.feasible for r in below), [r.status for r in below]
+    np.testing.assert_allclose(below[0].torque, below[1].torque, atol=1e-3 * np.max(
+        np.abs(below[0].torque)))
+    single = replace(settings, solver="snopt", multistart=False)
+    above = [check_recovery(config, a, 16.25, single) for a in (120.0, 0.0)]
+    assert not any(r.feasible for r in above), [r.status for r in above]
+
+
+def test_a_torque_about_the_tilted_axis_tips_the_body_out_of_the_plane(config):
+    """The cause of the falls between the wheels (docs/results.md): a plan that
+    adds a torque about the body's axis (as the bound once allowed), its motor
+    torques applied open loop, tips the 3-D body out of the plane within
+    0.2 s; a plan without it (the bound now) stays in the plane, follows its
+    planned tilt, and tracked with the LQR it recovers from 1 deg below the
+    bound (14.5 deg at 120)."""
+    from ballbot_drake.bound import BoundSettings, open_loop, replay
+
+    a = 120.0
+    with_axis = check_recovery(config, a, 17.5, BoundSettings(solver="ipopt",
+                                                              yaw_torque_max=50.0))
+    plain = check_recovery(config, a, 14.5, BoundSettings(solver="ipopt"))
+    assert with_axis.feasible and plain.feasible
+    assert np.max(np.abs(with_axis.yaw_torque)) > 0.5
+
+    def out_of_plane_deg(plan, t=0.2):
+        tr = open_loop(config, a, plan, duration_s=t).trajectory
+        r = math.radians(a)
+        perp = -tr.tilt_x[-1] * math.sin(r) + tr.tilt_y[-1] * math.cos(r)
+        inplane = tr.tilt_x[-1] * math.cos(r) + tr.tilt_y[-1] * math.sin(r)
+        planned = np.interp(tr.time[-1], plan.time, plan.state[0] + plan.state[1])
+        return math.degrees(abs(perp)), math.degrees(abs(inplane - planned))
+
+    assert out_of_plane_deg(with_axis)[0] > 2.0
+    perp, lag = out_of_plane_deg(plain)
+    assert perp < 0.3 and lag < 0.6
+    assert replay(config, a, plain).recovered

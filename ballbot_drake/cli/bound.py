@@ -38,6 +38,19 @@ def add_bound_parser(subparsers) -> None:
                    help="the refinement's step, degrees (default: %(default)s)")
     p.add_argument("--beta-max", type=number_arg("beta max", positive=True), default=30.0,
                    help="the largest tilt tried, degrees (default: %(default)s)")
+    p.add_argument("--beta-start", type=number_arg("beta start", positive=True), default=2.0,
+                   help="the scan's first tilt, degrees (default: %(default)s); a failure "
+                        "below the bound is retried from the plans above it and reported")
+    p.add_argument("--no-knot-refinement", action="store_true",
+                   help="keep --knots (by default the refinement is repeated with 2 k - 1 "
+                        "knots, up to 61, until the figure stops moving)")
+    p.add_argument("--single-start", action="store_true",
+                   help="one start and one solver per tilt (by default each tilt is tried "
+                        "from the last plan found and the LQR's motion, with SNOPT and IPOPT)")
+    p.add_argument("--yaw-torque-max", type=number_arg("yaw torque max"), default=0.0,
+                   help="N m: let the drives add a torque about the body's axis (default "
+                        "%(default)s: such a torque turns the body out of the plane in 3-D, "
+                        "docs/results.md; a figure with it is not a bound)")
     p.add_argument("--replay", action="store_true",
                    help="also replay the optimised trajectory from 1 deg below the bound in "
                         "the 3-D simulation (feed-forward with LQR tracking) and say whether "
@@ -46,6 +59,9 @@ def add_bound_parser(subparsers) -> None:
                    help="with --replay: feed forward the plan's torque about the body's axis "
                         "as well (the bound may share the traction among the wheels with it; "
                         "without, the drives hold the ball from spinning about that axis)")
+    p.add_argument("--every-direction", action="store_true",
+                   help="with --alpha-step: solve every direction, not one of each set "
+                        "that the robot's symmetry makes equal (to show that they agree)")
     p.add_argument("--json", action="store_true",
                    help="print one line of JSON (with --alpha) or the rows (--alpha-step)")
     add_config_option(p)
@@ -59,7 +75,15 @@ def _settings(args):
         raise UserError(f"--knots must lie in [5, 400], got {args.knots}")
     if not 2.0 < args.beta_max <= 60.0:
         raise UserError(f"--beta-max must lie in (2, 60] degrees, got {args.beta_max:g}")
-    return BoundSettings(knots=args.knots, solver=args.solver, tolerance_deg=args.tolerance)
+    if args.yaw_torque_max < 0:
+        raise UserError(f"--yaw-torque-max must be >= 0, got {args.yaw_torque_max:g}")
+    if args.beta_start >= args.beta_max:
+        raise UserError(f"--beta-start ({args.beta_start:g}) must lie below --beta-max "
+                        f"({args.beta_max:g})")
+    return BoundSettings(knots=args.knots, solver=args.solver, tolerance_deg=args.tolerance,
+                         yaw_torque_max=args.yaw_torque_max,
+                         multistart=not args.single_start,
+                         refine_knots=not args.no_knot_refinement)
 
 
 def run_bound(args) -> int:
@@ -73,7 +97,8 @@ def run_bound(args) -> int:
         if args.maps:
             raise UserError("--maps draws the bound of every direction: use it with "
                             "--alpha-step")
-        row = beta_bound(config, args.alpha, settings, high_deg=args.beta_max)
+        row = beta_bound(config, args.alpha, settings, high_deg=args.beta_max,
+                         start_deg=args.beta_start)
         if args.replay:
             row |= replay_check(config, row, settings, yaw=args.replay_yaw)
         row.pop("trajectory")
@@ -105,6 +130,7 @@ def run_bound(args) -> int:
             raise UserError(f"not a recovery-map folder (no cells.json): {folder}")
         maps.append(load_map(folder))
     rows = bound_directions(config, args.alpha_step, settings, high_deg=args.beta_max,
+                            start_deg=args.beta_start, fold=not args.every_direction,
                             progress=not args.json, check_replay=args.replay,
                             replay_yaw=args.replay_yaw)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -129,5 +155,9 @@ def _replay_text(row: dict) -> str:
     outcome = {True: "recovers", False: f"falls ({row.get('replay_fall_reason')})",
                None: row.get("replay_note", "not replayed")}[row["replay_recovered"]]
     yaw = " and its yaw torque" if row.get("replay_yaw") else ""
+    edge = row.get("replay_edge_deg")
+    edge_text = ("" if "replay_edge_deg" not in row else
+                 f"; the largest tilt whose plan recovers in 3-D: {edge:.2f} deg" if edge
+                 is not None else "; no plan within 3 deg of the bound recovers in 3-D")
     return (f"the trajectory from {row['replay_beta_deg']:.2f} deg, replayed in 3-D with LQR "
-            f"tracking{yaw}: {outcome}")
+            f"tracking{yaw}: {outcome}{edge_text}")
