@@ -12,11 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
     AddCompliantHydroelasticPropertiesForHalfSpace,
     AddContactMaterial,
     AddRigidHydroelasticProperties,
     Box,
     CollisionFilterDeclaration,
+    GeometrySet,
     HalfSpace,
     ProximityProperties,
     SceneGraph,
@@ -32,7 +34,7 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import RevoluteJoint, RigidBody
 from pydrake.systems.framework import DiagramBuilder
 
-from . import sdf
+from . import ball_mesh, sdf
 from .params import Config
 
 
@@ -104,17 +106,17 @@ def add_ballbot(builder: DiagramBuilder, config: Config,
         _add_generated(parser, config)
     ball = plant.GetBodyByName("ball")
     body = plant.GetBodyByName("body")
-    _add_floor(plant, config)
+    floor = _add_floor(plant, config)
     robot_bodies = [
         plant.get_body(index)
         for index in plant.GetBodyIndices(body.model_instance())
         if plant.get_body(index).name() != "ball"
     ]
+    robot_geometries = plant.CollectRegisteredGeometries(robot_bodies)
     scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(
-            plant.CollectRegisteredGeometries(robot_bodies)
-        )
+        CollisionFilterDeclaration().ExcludeWithin(robot_geometries)
     )
+    _add_ball_mesh(plant, scene_graph, ball, floor, config, robot_geometries)
     if before_finalize is not None:
         before_finalize(plant)
     plant.Finalize()
@@ -134,7 +136,39 @@ def _add_generated(parser: Parser, config: Config) -> None:
     parser.AddModelsFromString(sdf.make_sdf(config), "sdf")
 
 
-def _add_floor(plant: MultibodyPlant, config: Config) -> None:
+def _add_ball_mesh(plant: MultibodyPlant, scene_graph: SceneGraph, ball: RigidBody,
+                   floor, config: Config, robot_geometries: GeometrySet | None = None) -> None:
+    """With ``contact.ball_mesh: icosphere``, the ball's compliant geometry
+    for the floor: the project's mesh (ball_mesh.py).  The SDF's sphere then
+    meets the rollers only (point contact, as with Drake's mesh), the mesh
+    the floor only."""
+    if not sdf.uses_own_ball_mesh(config):
+        return
+    contact = config.contact
+    props = ProximityProperties()
+    # The resolution hint is not used for a .vtk mesh; Drake asks for one.
+    AddCompliantHydroelasticProperties(contact.ball_resolution_hint,
+                                       contact.ball_hydroelastic_modulus, props)
+    AddContactMaterial(
+        dissipation=contact.hunt_crossley_dissipation,
+        point_stiffness=2 * contact.point_contact_stiffness,
+        friction=CoulombFriction(contact.roller_static_friction,
+                                 contact.roller_dynamic_friction),
+        properties=props,
+    )
+    shape = ball_mesh.drake_mesh(config.robot.ball_radius, contact.ball_icosphere_frequency)
+    mesh_id = plant.RegisterCollisionGeometry(ball, RigidTransform(), shape,
+                                              "ball_floor_mesh", props)
+    sphere = [g for g in plant.GetCollisionGeometriesForBody(ball) if g != mesh_id]
+    declaration = CollisionFilterDeclaration().ExcludeBetween(
+        GeometrySet(sphere), GeometrySet(floor))
+    if robot_geometries is not None:
+        declaration.ExcludeBetween(GeometrySet(mesh_id), robot_geometries)
+    scene_graph.collision_filter_manager().Apply(declaration)
+
+
+def _add_floor(plant: MultibodyPlant, config: Config):
+    """Registers the floor (a half space) and returns its geometry id."""
     contact = config.contact
     ball_mu = (contact.roller_static_friction, contact.roller_dynamic_friction)
     friction = CoulombFriction(
@@ -154,7 +188,7 @@ def _add_floor(plant: MultibodyPlant, config: Config) -> None:
         properties=props,
     )
     X = RigidTransform()
-    plant.RegisterCollisionGeometry(plant.world_body(), X, HalfSpace(), "floor", props)
+    floor = plant.RegisterCollisionGeometry(plant.world_body(), X, HalfSpace(), "floor", props)
     plant.RegisterVisualGeometry(
         plant.world_body(),
         RigidTransform([0, 0, -0.005]),
@@ -162,6 +196,7 @@ def _add_floor(plant: MultibodyPlant, config: Config) -> None:
         "floor_visual",
         np.array([0.82, 0.84, 0.86, 1.0]),
     )
+    return floor
 
 
 def build_plant_only(config: Config):
@@ -175,6 +210,7 @@ def add_ball_alone(builder: DiagramBuilder, config: Config):
     """The ball on the floor, nothing else: (plant, scene_graph, ball body)."""
     plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
     Parser(plant).AddModelsFromString(sdf.make_ball_sdf(config), "sdf")
-    _add_floor(plant, config)
+    ball = plant.GetBodyByName("ball")
+    _add_ball_mesh(plant, scene_graph, ball, _add_floor(plant, config), config)
     plant.Finalize()
     return plant, scene_graph, plant.GetBodyByName("ball")

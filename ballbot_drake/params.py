@@ -101,6 +101,14 @@ class ContactParams:
     # sphere meshes have a cube's symmetry, which then includes the robot's
     # 120-degree turns, so the model is exactly three-fold symmetric.
     ball_mesh_diagonal_up: bool = True
+    # The compliant ball's tetrahedral mesh ("compliant_ball" only):
+    # "drake", Drake's sphere mesh, refined from an octahedron to
+    # ball_resolution_hint and turned by ball_mesh_diagonal_up; "icosphere",
+    # the project's geodesic mesh (ball_mesh.py): each of an icosahedron's
+    # 20 faces cut into ball_icosphere_frequency^2 triangles, fanned to the
+    # centre, oriented for the robot's symmetry (docs/time_step.md#the-balls-mesh).
+    ball_mesh: str = "drake"
+    ball_icosphere_frequency: int = 14  # 3920 triangles: docs/time_step.md
     # Hunt-Crossley dissipation of every contact (ball-floor, roller-ball) [assumption:
     # a rubber that bounces little; a point contact struck at 0.1 m/s comes back at
     # 0.59 of it (0.88 with 2 s/m), at 0.3 m/s at 0.31].  10 rather than a bouncier 2:
@@ -317,6 +325,7 @@ class Config:
 
 _APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
 _BALL_FLOOR = ("compliant_ball", "compliant_floor", "point")
+_BALL_MESHES = ("drake", "icosphere")
 _SATURATIONS = ("per_motor", "common_scale")
 _MPC_SOLVERS = ("osqp", "clarabel", "scs")
 
@@ -453,6 +462,13 @@ def validate(config: Config) -> Config:
              f"{c.discrete_contact_approximation!r}")
     _require(c.ball_floor_contact in _BALL_FLOOR, "contact.ball_floor_contact",
              f"must be one of {_BALL_FLOOR}, got {c.ball_floor_contact!r}")
+    _require(c.ball_mesh in _BALL_MESHES, "contact.ball_mesh",
+             f"must be one of {_BALL_MESHES}, got {c.ball_mesh!r}")
+    _require(isinstance(c.ball_icosphere_frequency, int)
+             and not isinstance(c.ball_icosphere_frequency, bool)
+             and 1 <= c.ball_icosphere_frequency <= 64,
+             "contact.ball_icosphere_frequency",
+             f"must be an integer in [1, 64], got {c.ball_icosphere_frequency!r}")
     _require(0 <= k.residual_gate_deg < 45, "controller.residual_gate_deg",
              f"must lie in [0, 45) degrees, got {k.residual_gate_deg}")
     t = config.truth

@@ -272,13 +272,25 @@ def _rot_x(angle: float) -> np.ndarray:
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
 
 
+def uses_own_ball_mesh(config: Config) -> bool:
+    """Whether the floor meets the project's icosphere (ball_mesh.py) rather
+    than Drake's sphere mesh: the ball's SDF sphere then serves the rollers."""
+    contact = config.contact
+    return contact.ball_floor_contact == "compliant_ball" and contact.ball_mesh == "icosphere"
+
+
 def ball_link(config: Config) -> str:
     """The ball's <link>: a free, compliant-hydroelastic sphere."""
     robot, contact = config.robot, config.contact
     R = robot.ball_radius
     k2 = _fmt(2 * contact.point_contact_stiffness)
     mu_s, mu_d = _fmt(contact.roller_static_friction), _fmt(contact.roller_dynamic_friction)
-    if contact.ball_floor_contact == "compliant_ball":
+    own_mesh = uses_own_ball_mesh(config)
+    if own_mesh:
+        # The floor meets the project's mesh (model.py adds it); this sphere
+        # is for the rollers alone, point contact as before.
+        hydro = "<!-- rollers only: the floor meets the ball's icosphere (model.py) -->"
+    elif contact.ball_floor_contact == "compliant_ball":
         hydro = (f"<drake:compliant_hydroelastic/>\n          <drake:hydroelastic_modulus>"
                  f"{_fmt(contact.ball_hydroelastic_modulus)}</drake:hydroelastic_modulus>")
     elif contact.ball_floor_contact == "compliant_floor":
@@ -297,13 +309,15 @@ def ball_link(config: Config) -> str:
             f"<cylinder><radius>{_fmt(R * 1.004)}</radius><length>0.012</length></cylinder>",
             (0.95, 0.95, 0.9, 1.0), _pose((0, 0, 0), R_band)))
     pose = ""
-    if contact.ball_mesh_diagonal_up:
+    if contact.ball_mesh_diagonal_up and not own_mesh:
         pose = f"\n        <pose>{_pose((0, 0, 0), _diagonal_up())}</pose>"
+    hint = ("" if own_mesh else f"<drake:mesh_resolution_hint>{_fmt(contact.ball_resolution_hint)}"
+            "</drake:mesh_resolution_hint>")
     out.append(f"""      <collision name="ball_collision">{pose}
         <geometry><sphere><radius>{_fmt(R)}</radius></sphere></geometry>
         <drake:proximity_properties>
           {hydro}
-          <drake:mesh_resolution_hint>{_fmt(contact.ball_resolution_hint)}</drake:mesh_resolution_hint>
+          {hint}
           <drake:hunt_crossley_dissipation>{_fmt(contact.hunt_crossley_dissipation)}</drake:hunt_crossley_dissipation>
           <drake:point_contact_stiffness>{k2}</drake:point_contact_stiffness>
           <drake:mu_static>{mu_s}</drake:mu_static>

@@ -47,10 +47,14 @@ def plant_symmetry_refusal(config) -> str | None:
     if not three_wheels_120_apart(azimuths):
         return f"the wheels are not three 120 deg apart ({azimuths})"
     contact = config.contact
+    # The project's icosphere (ball_mesh.py) is built with the symmetry;
+    # Drake's sphere mesh has it once turned (ball_mesh_diagonal_up).
     if contact.ball_floor_contact == "compliant_floor" or (
-            contact.ball_floor_contact == "compliant_ball" and not contact.ball_mesh_diagonal_up):
+            contact.ball_floor_contact == "compliant_ball" and contact.ball_mesh == "drake"
+            and not contact.ball_mesh_diagonal_up):
         return ("the ball's contact mesh does not have the robot's symmetry (it has with "
-                "contact.ball_mesh_diagonal_up and ball_floor_contact compliant_ball, or point)")
+                "ball_floor_contact compliant_ball and contact.ball_mesh icosphere, or "
+                "ball_mesh drake with contact.ball_mesh_diagonal_up; or point)")
     return None
 
 

@@ -1,6 +1,7 @@
 """Real-time factor of a 5 s LQR recovery in the full closed-loop diagram.
 
-    python benchmarks/sim_speed.py [--repeats 3] [--alpha 210 --beta 7.5]
+    python benchmarks/sim_speed.py [--repeats 3] [--alpha 210 --beta 7.5] [--alternatives]
+        [--config FILE ...]
 
 Prints, side by side in one run, for the default configuration and for the
 old model (the project's earlier default: 5 ms "lagged", 5 rollers a row,
@@ -16,6 +17,13 @@ or without to see the system's malloc; it prints which.  Target (issue):
 ``--alternatives`` adds, in the same run, the default with one of its
 fidelity choices undone at a time (through ``EpisodeRunner``): what each
 costs, and what a faster default would give up (docs/time_step.md#speed).
+
+``--config FILE [FILE ...]`` times each configuration through
+``EpisodeRunner`` against the default in the same run, their repeats
+interleaved (so a machine whose speed drifts slows both alike), and prints
+each one's speed as a ratio to the default's (best against best, median
+against median): e.g. ``--config examples/ball_icosphere.yaml``, or, were
+the default to change, the earlier default kept as a file.
 """
 
 import argparse
@@ -78,6 +86,9 @@ def main():
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--alternatives", action="store_true",
                         help="also time the default with one fidelity choice undone at a time")
+    parser.add_argument("--config", nargs="+", metavar="FILE",
+                        help="time these configurations against the default, interleaved, "
+                        "and print the ratios (skips the default table)")
     args = parser.parse_args()
     if args.repeats < 1 or args.duration <= 0:
         parser.error("--repeats must be at least 1 and --duration positive")
@@ -88,6 +99,9 @@ def main():
     from ballbot_drake.allocator import loaded
 
     print(f"malloc: {loaded()}")
+    if args.config:
+        compare_configs(args.config, args.alpha, args.beta, args.duration, args.repeats)
+        return
     for name, step in (("default", None), ("old model", 0.005), ("old model", 0.001)):
         config = load_config()
         if name == "old model":
@@ -110,6 +124,36 @@ def main():
                                        args.repeats)
             print(_row(config.contact.time_step, what, walls, final, args.duration)
                   + f"  ({loses})")
+
+
+def compare_configs(paths, alpha, beta, duration, repeats):
+    """The default and each config through EpisodeRunner, one episode of
+    each in turn per repeat; then each config's speed against the
+    default's."""
+    configs = [("default", load_config())] + [(p, load_config(p)) for p in paths]
+    runners = [(name, EpisodeRunner(config, "lqr"), config) for name, config in configs]
+    walls = {name: [] for name, _, _ in runners}
+    cpus = {name: [] for name, _, _ in runners}
+    finals = {}
+    for _ in range(repeats):
+        for name, runner, _ in runners:
+            start = time.process_time()
+            result = runner.run(alpha, beta, duration)
+            cpus[name].append(time.process_time() - start)
+            walls[name].append(result.wall_s)
+            finals[name] = result.final_tilt_deg
+    base, base_cpu = walls["default"], cpus["default"]
+    print("(then: the process's CPU time, best, which a busy machine disturbs less than "
+          "the wall clock)")
+    for name, _, config in runners:
+        w, cpu = walls[name], cpus[name]
+        ratio = ("" if name == "default" else
+                 f"  {min(base) / min(w):.2f}x the default best, "
+                 f"{statistics.median(base) / statistics.median(w):.2f}x median, "
+                 f"{min(base_cpu) / min(cpu):.2f}x in CPU time")
+        print(_row(config.contact.time_step, "EpisodeRunner", w, finals[name], duration)
+              + f"  cpu {min(cpu) / (duration / config.contact.time_step) * 1e3:.3f} ms/step"
+              + f"  {name}{ratio}")
 
 
 def _row(h, what, walls, final, duration):
@@ -135,6 +179,8 @@ ALTERNATIVES = (
      "hydroelastic ball-floor contact; edges 1 deg lower"),
     ("5 ms step", _set("contact", time_step=0.005),
      "the edge to 0.5 deg in 3 of 5 directions; twice the error in the motion"),
+    ("icosphere mesh", _set("contact", ball_mesh="icosphere", ball_icosphere_frequency=14),
+     "off the grid: at alpha 105, beta 11 deg the LQR recovers at 2 ms, falls at 0.5 ms"),
 )
 
 
