@@ -10,10 +10,11 @@
     ballbot demo       the main job: maps, comparison, time figures, replays
     ballbot bound      the physical limit of recovery (trajectory optimisation)
     ballbot robustness the controllers against a robot that differs from their model
+    ballbot library    the plans of the library controller (build, info)
 
 One module a command group: ``simulate.py``, ``design.py``, ``diagrams.py``,
 ``train.py`` (train, evaluate), ``maps.py`` (recovery-map, compare),
-``bound.py``, ``robustness.py`` and ``demo.py``, each with its
+``bound.py``, ``library.py``, ``robustness.py`` and ``demo.py``, each with its
 ``add_*_parser(subparsers)`` (which sets
 ``func``) and its ``run_*(args) -> exit code``; what they share (the
 one-line parser and errors, --config, the grid and backend options) is in
@@ -38,6 +39,7 @@ from .common import EXIT_USAGE, OneLineParser, user_errors
 from .demo import add_demo_parser
 from .design import add_design_parser
 from .diagrams import add_diagrams_parser
+from .library import add_library_parser
 from .maps import add_maps_parsers
 from .robustness import add_robustness_parser
 from .simulate import add_simulate_parser
@@ -63,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_maps_parsers(sub)
     add_demo_parser(sub)
     add_bound_parser(sub)
+    add_library_parser(sub)
     add_robustness_parser(sub)
     parser.commands = sub.choices  # name -> its parser, for main's errors
     return parser

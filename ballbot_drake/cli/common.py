@@ -30,10 +30,12 @@ class UserError(Exception):
 def user_errors():
     """The exception types that mean bad input rather than a bug."""
     from ..cells import CellsError
+    from ..controllers.library import LibraryFileError
     from ..params import ConfigError
     from ..recovery import EpisodeInputError
 
-    types = [ConfigError, EpisodeInputError, CellsError, UserError, FileNotFoundError]
+    types = [ConfigError, EpisodeInputError, CellsError, UserError, FileNotFoundError,
+             LibraryFileError]
     try:
         from ..policy_file import PolicyFileError
 

@@ -7,6 +7,8 @@
 - ``compound.py``  "compound": the LQR plus the learned residual
 - ``mpc.py``       "mpc": the constrained MPC
 - ``tracker.py``   "tracker": a planned motion (the bound's) with LQR tracking
+- ``library.py``   "library": a library of optimal recoveries tracked by TVLQR
+- ``plan_torques.py`` "plan_torques": a plan's motor torques, open loop (a diagnostic)
 - ``external.py``  "external": a controller of your own, connected from outside
 
 A new controller is a module with a ``@register``-ed ``Controller`` subclass;
@@ -16,7 +18,7 @@ importing it registers it (the built-in ones are imported here).
 # The built-in controllers, registered on import in the order the commands list them.
 # isort: off
 from . import passive, lqr, compound, mpc  # noqa: F401
-from . import tracker, external  # noqa: F401
+from . import tracker, plan_torques, library, external  # noqa: F401
 # isort: on
 from .base import (
     Controller,
