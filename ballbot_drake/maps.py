@@ -402,20 +402,25 @@ def compare_maps(config: Config, grid: Grid, duration_s: float, policy_path, out
                  ray_address: str | None = None,
                  progress: bool = True,
                  mpc: bool = False,
-                 symmetry: bool = False) -> tuple[dict[str, "MapResult"], dict]:
+                 symmetry: bool = False,
+                 others: tuple[str, ...] = ()) -> tuple[dict[str, "MapResult"], dict]:
     """The LQR and the compound controller (``policy_path``) mapped on one
     grid, each into ``out_dir / folder(name)`` (name "lqr", "compound", and
     "mpc" with ``mpc``), as ``run_map`` does; returns the maps by name and
     their ``comparison_summary`` (with ``mpc``, its "mpc" entry compares the
     MPC with the LQR the same way).  ``symmetry``: each map folded by the
     robot's symmetry (``MapSpec.symmetry``).  (The comparison figure is
-    ``plots.plot_comparison(maps["lqr"], maps["compound"], path)``.)"""
+    ``plots.plot_comparison(maps["lqr"], maps["compound"], path)``.)
+    ``others``: more controllers by name (such as "library"), each mapped
+    and compared with the LQR under its name in the summary."""
     out_dir = Path(out_dir)
     specs = {"lqr": make_spec(config, "lqr", grid, duration_s, symmetry=symmetry),
              "compound": make_spec(config, "compound", grid, duration_s, policy_path,
                                    symmetry=symmetry)}
     if mpc:
         specs["mpc"] = make_spec(config, "mpc", grid, duration_s, symmetry=symmetry)
+    for name in others:
+        specs[name] = make_spec(config, name, grid, duration_s, symmetry=symmetry)
     maps = {name: run_map(config, spec, out_dir / folder(name), workers=workers,
                           backend=backend, ray_address=ray_address, progress=progress)
             for name, spec in specs.items()}
@@ -424,6 +429,11 @@ def compare_maps(config: Config, grid: Grid, duration_s: float, policy_path, out
         versus = comparison_summary(maps["lqr"], maps["mpc"])
         summary["mpc"] = {"summary": versus["compound"], "area_ratio": versus["area_ratio"],
                           "only_mpc": versus["only_compound"], "only_lqr": versus["only_lqr"]}
+    for name in others:
+        versus = comparison_summary(maps["lqr"], maps[name])
+        summary[name] = {"summary": versus["compound"], "area_ratio": versus["area_ratio"],
+                         f"only_{name}": versus["only_compound"],
+                         "only_lqr": versus["only_lqr"]}
     return maps, summary
 
 

@@ -1,15 +1,17 @@
 """``ballbot demo``: the main job, the paper's evaluation in one folder.
 
-1. the LQR, the shipped compound policy and the constrained MPC on a coarse
-   recovery-area map, with the comparison figures (comparison.png: LQR and
-   compound; comparison_mpc.png: LQR and MPC); by default one direction of
+1. the LQR, the shipped compound policy, the constrained MPC and the library
+   controller (the bound's plans tracked by TVLQR) on a coarse recovery-area
+   map, with the comparison figures (comparison.png: LQR and compound;
+   comparison_mpc.png: LQR and MPC; comparison_library.png: LQR and the
+   library); by default one direction of
    each orbit of the robot's symmetry is run and the rest are its images
    (--no-symmetry runs every direction: all 12 of the default 30-deg grid);
 2. a tilt where the LQR falls and the compound controller recovers, picked
    from the maps (the paper's example is alpha 210, beta 7.5), and for it
    the paper's figures 7 and 9 (tilt and motor speeds over the first 1.25 s,
    both controllers) and an HTML replay of each;
-3. a summary table of the three controllers on stdout (and summary.json).
+3. a summary table of the four controllers on stdout (and summary.json).
 """
 
 import argparse
@@ -71,7 +73,7 @@ def run_demo(args) -> int:
     duration = duration_from(args, config)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"ballbot demo: {len(grid.cells())} tilts x 3 controllers, {duration:g} s each; "
+    print(f"ballbot demo: {len(grid.cells())} tilts x 4 controllers, {duration:g} s each; "
           f"policy {policy_path}", flush=True)
     if args.symmetry:
         print(f"  run at alpha {', '.join(f'{a:g}' for a in representatives(config, grid))} "
@@ -79,9 +81,11 @@ def run_demo(args) -> int:
               "(--no-symmetry: run them all)", flush=True)
     maps, comparison = compare_maps(config, grid, duration, policy_path, out,
                                     folder=lambda name: f"map_{name}", mpc=True,
-                                    symmetry=args.symmetry, **backend_from(args))
+                                    symmetry=args.symmetry, others=("library",),
+                                    **backend_from(args))
     plot_comparison(maps["lqr"], maps["compound"], out / "comparison.png")
     plot_comparison(maps["lqr"], maps["mpc"], out / "comparison_mpc.png")
+    plot_comparison(maps["lqr"], maps["library"], out / "comparison_library.png")
 
     (alpha, beta), why = pick_case(comparison)
     print(f"time figures at alpha {alpha:g}, beta {beta:g} deg: {why}", flush=True)
@@ -100,6 +104,7 @@ def run_demo(args) -> int:
         "only_compound": comparison["only_compound"],
         "only_lqr": comparison["only_lqr"],
         "mpc_area_ratio": comparison["mpc"]["area_ratio"],
+        "library_area_ratio": comparison["library"]["area_ratio"],
         "case": {"alpha_deg": alpha, "beta_deg": beta, "why": why,
                  "episodes": {n: e.summary() for n, e in episodes.items()}},
         "wall_s": round(time.perf_counter() - start, 1),
@@ -112,11 +117,11 @@ def run_demo(args) -> int:
     print()
     print(f"{'controller':<10} {'recovered':>10} {'fraction':>9} {'area deg^2':>11} "
           f"{'case outcome':>24}")
-    for name in ("lqr", "compound", "mpc"):
+    for name in ("lqr", "compound", "mpc", "library"):
         s = maps[name].summary()
-        e = episodes[name]
-        outcome = "recovered" if e.recovered else (f"fell ({e.fall_reason})" if e.fell
-                                                   else "not settled")
+        e = episodes.get(name)
+        outcome = "-" if e is None else "recovered" if e.recovered else (
+            f"fell ({e.fall_reason})" if e.fell else "not settled")
         print(f"{name:<10} {s['recovered_cells']:>6}/{s['cells']:<3} "
               f"{s['recovered_fraction']:>9.1%} {s['recovered_area_deg2']:>11.0f} "
               f"{outcome:>24}")
@@ -125,11 +130,13 @@ def run_demo(args) -> int:
     if ratio is None:
         print("area ratios: the LQR recovers nothing")
     else:
-        print(f"area ratio compound/LQR: {ratio:.2f}; MPC/LQR: {mpc_ratio:.2f}")
-    for name in ("lqr", "compound", "mpc"):
+        print(f"area ratio compound/LQR: {ratio:.2f}; MPC/LQR: {mpc_ratio:.2f}; library/LQR: "
+              f"{comparison['library']['area_ratio']:.2f}")
+    for name in ("lqr", "compound", "mpc", "library"):
         print_map_summary(maps[name].summary())
-    print(f"\nwrote {out}/: comparison.png, comparison_mpc.png, time_figures.png, "
-          f"recovery_{{lqr,compound,mpc}}.png, replay_{{lqr,compound,mpc}}.html, "
-          f"map_{{lqr,compound,mpc}}/, summary.json  ({summary['wall_s']:.0f} s, malloc: "
+    print(f"\nwrote {out}/: comparison.png, comparison_mpc.png, comparison_library.png, "
+          f"time_figures.png, recovery_{{lqr,compound,mpc}}.png, "
+          f"replay_{{lqr,compound,mpc}}.html, map_{{lqr,compound,mpc,library}}/, "
+          f"summary.json  ({summary['wall_s']:.0f} s, malloc: "
           f"{summary['malloc']})")
     return 0
