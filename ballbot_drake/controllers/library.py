@@ -35,9 +35,9 @@ Each balance period (``LibraryController``), from the estimator's
 - near upright, when the LQR's own cost-to-go (the ball's position free) is
   below its value at rest at ``lqr_tilt_deg``, or once the plan has run out,
   the plain LQR takes over, about where the ball is (the anchor minimising
-  its cost-to-go); in LQR mode, it is kept while its cost-to-go about that
-  anchor stays below the level (else re-anchored if the position-free one
-  does, else a plan is chosen).  (``settled.py``'s level, a set whose
+  its cost-to-go); in LQR mode it keeps that anchor, and a plan is chosen
+  again only when the LQR's cost-to-go (position free) exceeds its value at
+  rest at ``lqr_exit_tilt_deg`` (8 deg: a push).  (``settled.py``'s level, a set whose
   largest tilt is 4 deg, holds only ~0.4 deg at rest: too small here.)
 - the command: u = u_ref(t) - K(t) (x_par - d v - x_ref(t)) in the plan's
   plane, the LQR in the perpendicular one, mapped back to the sagittal and
@@ -256,7 +256,8 @@ class LibraryPolicy:
     as plain functions of the planar state (the system below holds the mode)."""
 
     def __init__(self, config, library: PlanLibrary, neighbourhood: float = 6.0,
-                 lqr_tilt_deg: float = 3.0, choice_stride: int = 2):
+                 lqr_tilt_deg: float = 3.0, choice_stride: int = 2,
+                 lqr_exit_tilt_deg: float = 8.0):
         from ..control.lqr import design_lqr
 
         design = design_lqr(config)
@@ -268,6 +269,11 @@ class LibraryPolicy:
         # The level of V_free (the LQR's cost-to-go, position free) at rest at
         # lqr_tilt_deg: x = [0, tilt, 0, 0] gives M[1, 1] tilt^2.
         self.lqr_level = float(self.M_lqr[1, 1]) * math.radians(lqr_tilt_deg) ** 2
+        # Once it has taken over, the LQR keeps the robot until V_free exceeds
+        # its value at rest at lqr_exit_tilt_deg (a push, a tilt it might not
+        # recover from): without that margin the choice chattered near
+        # upright and the robot never came to rest.
+        self.lqr_exit_level = float(self.M_lqr[1, 1]) * math.radians(lqr_exit_tilt_deg) ** 2
         self.plans = library.plans
         # images: (direction deg, plan index); the choice's points per plan
         self.images: list[tuple[float, int]] = []
@@ -423,11 +429,8 @@ class LibraryController(LeafSystem):
                 value = pol.plan_value(mode, pol.point_at(mode, tp), x8, mem[_OFF], mem[_PERP])
                 if value > pol.neighbourhood:
                     mode = self._choose(t, x8, mem, keep=(mode, value))
-        elif pol.lqr_value(x8, anchor) > pol.lqr_level:
-            if pol.lqr_free_value(x8) <= pol.lqr_level:
-                anchor = pol.lqr_anchor(x8)  # near upright, the ball elsewhere: stop there
-            else:
-                mode = self._choose(t, x8, mem, keep=None)
+        elif pol.lqr_free_value(x8) > pol.lqr_exit_level:
+            mode = self._choose(t, x8, mem, keep=None)
         self.last_value = value
         mem[_MODE] = mode
         if mode < 0:
@@ -476,11 +479,14 @@ class Library(Controller):
     # The plain LQR near upright: its cost-to-go (the ball's position free)
     # below its value at rest at this tilt (the LQR alone recovers from ~10 deg).
     lqr_tilt_deg: float = 3.0
+    # ... and keeps it until its cost-to-go exceeds its value at rest at this tilt.
+    lqr_exit_tilt_deg: float = 8.0
     library: object = None  # a PlanLibrary in memory (tests), instead of the file
 
     def add_to(self, builder, config, sensed) -> ControllerPorts:
         lib = self.library if self.library is not None else load_library(self.plans, config)
-        policy = LibraryPolicy(config, lib, self.neighbourhood, self.lqr_tilt_deg)
+        policy = LibraryPolicy(config, lib, self.neighbourhood, self.lqr_tilt_deg,
+                               lqr_exit_tilt_deg=self.lqr_exit_tilt_deg)
         system = builder.AddNamedSystem("library", LibraryController(config, policy))
         builder.Connect(sensed.planar_state, system.GetInputPort("planar_state"))
         return ControllerPorts(virtual_target=system.get_output_port(0),
