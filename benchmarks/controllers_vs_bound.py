@@ -1,6 +1,8 @@
 """LQR, compound and MPC against the physical limit: the table of docs/results.md.
 
     ballbot compare --mpc --alpha-step 15 --beta-max 20 --beta-step 1 --out cmp/
+    ballbot recovery-map --controller library --alpha-step 15 --beta-max 20 --beta-step 1 \
+        --symmetry --out cmp/library
     ballbot bound --alpha-step 15 --replay --out bound/ --maps cmp/lqr cmp/compound cmp/mpc
     python benchmarks/controllers_vs_bound.py cmp/ bound/
 
@@ -39,7 +41,12 @@ def main():
 
     from ballbot_drake.maps import cell_areas, load_map
 
-    maps = {name: load_map(args.maps / name) for name in ("lqr", "compound", "mpc")
+    # The compare folder's maps, and any other map folder in it (such as a
+    # `ballbot recovery-map --controller library --out cmp/library`).
+    names = ["lqr", "compound", "mpc"] + sorted(
+        p.name for p in args.maps.iterdir()
+        if p.name not in ("lqr", "compound", "mpc") and (p / "cells.json").is_file())
+    maps = {name: load_map(args.maps / name) for name in names
             if (args.maps / name / "cells.json").is_file()}
     rows = {r["alpha_deg"]: r for r in json.loads((args.bound / "bound.json").read_text())}
     grid = next(iter(maps.values())).grid
