@@ -78,7 +78,7 @@ def test_the_choice_follows_the_state_not_the_labels(policy, tiny):
 
 def test_a_state_jump_switches_the_plan(config, policy):
     system = LibraryController(config, policy)
-    mem = np.array([-1.0, 0, 0, 0, 0, 0])
+    mem = np.array([-1.0, 0, 0, 0, 0, 0, 0])  # LibraryController's initial memory
     u, mem = system.step(0.0, at_rest(120, 13), mem)
     assert policy.images[int(mem[0])] == (120.0, 1) and system.switches == 1
     # A state the plan's neighbourhood holds: kept, its time advancing.
@@ -144,3 +144,20 @@ def test_a_missing_or_corrupt_plan_file_is_one_line_and_exit_2(tmp_path, kind):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "plan file" in lines[0], proc.stderr
+
+
+def test_the_shipped_library_comes_to_rest_after_a_recovery(config):
+    """From 14 deg toward 250 (off the report grid) the shipped library
+    recovers and from 10 s to 30 s rests like the LQR: tilt at most 0.3 deg,
+    the ball at most 0.03 m/s in the world at the end.  (Its heading frame
+    turns with the body, which spins slowly at rest, so the ball's speed is
+    read from the plant, not from the planar state.)"""
+    result_runner = EpisodeRunner(config, "library")
+    result = result_runner.run(250.0, 14.0, 30.0)
+    assert result.recovered, result.summary()
+    traj = result.trajectory
+    assert np.degrees(traj.beta[traj.time >= 10.0]).max() <= 0.3
+    plant = result_runner.handles.model.plant
+    context = plant.GetMyContextFromRoot(result_runner.context)
+    v = plant.EvalBodySpatialVelocityInWorld(context, result_runner.handles.model.ball)
+    assert np.hypot(*v.translational()[:2]) <= 0.03

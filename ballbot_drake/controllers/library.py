@@ -385,8 +385,8 @@ class LibraryPolicy:
 
 
 # memory: [mode (-1 LQR, else the image), plan time at t = 0, offset, perp anchor,
-#          anchor_s, anchor_c]
-_MODE, _T0, _OFF, _PERP, _AS, _AC = range(6)
+#          anchor_s, anchor_c, free (1: the LQR's anchor follows the ball)]
+_MODE, _T0, _OFF, _PERP, _AS, _AC, _FREE = range(7)
 
 
 class LibraryController(LeafSystem):
@@ -402,7 +402,7 @@ class LibraryController(LeafSystem):
         self.policy = policy
         self._x = self.DeclareVectorInputPort("planar_state", 8)
         self._held = self.DeclareDiscreteState(3)
-        init = np.zeros(6)
+        init = np.zeros(7)
         init[_MODE] = -1.0
         self._mem = self.DeclareDiscreteState(init)
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.controller.period, 0.0, self._update)
@@ -419,6 +419,7 @@ class LibraryController(LeafSystem):
         pol = self.policy
         mem = mem.copy()
         mode = int(mem[_MODE])
+        mode_was_plan = mode >= 0
         anchor = mem[[_AS, _AC]]
         value = math.nan
         if mode >= 0:
@@ -434,6 +435,12 @@ class LibraryController(LeafSystem):
         self.last_value = value
         mem[_MODE] = mode
         if mode < 0:
+            if mode_was_plan or mem[_FREE] > 0:
+                # After a plan the LQR holds the ball where it is, not about a
+                # fixed point: the state is in the body's heading frame, which
+                # turns with the body's yaw, so a fixed anchor metres from the
+                # origin would move as the body turns.
+                anchor, mem[_FREE] = pol.lqr_anchor(x8), 1.0
             mem[_AS], mem[_AC] = anchor
             u = pol.lqr_command(x8, anchor)
         else:
