@@ -35,9 +35,12 @@ Each balance period (``LibraryController``), from the estimator's
 - near upright, when the LQR's own cost-to-go (the ball's position free) is
   below its value at rest at ``lqr_tilt_deg``, or once the plan has run out,
   the plain LQR takes over, about where the ball is (the anchor minimising
-  its cost-to-go); in LQR mode it keeps that anchor, and a plan is chosen
-  again only when the LQR's cost-to-go (position free) exceeds its value at
-  rest at ``lqr_exit_tilt_deg`` (8 deg: a push).  (``settled.py``'s level, a set whose
+  its cost-to-go), and after a plan that anchor follows the ball (the state
+  is in the body's heading frame, which turns with the body's yaw, so a fixed
+  anchor far from the origin would move); from an episode's start, before
+  any plan, it is the origin, as for the plain LQR.  A plan is chosen again
+  only when the LQR's cost-to-go (position free) exceeds its value at rest
+  at ``lqr_exit_tilt_deg`` (8 deg: a push).  (``settled.py``'s level, a set whose
   largest tilt is 4 deg, holds only ~0.4 deg at rest: too small here.)
 - the command: u = u_ref(t) - K(t) (x_par - d v - x_ref(t)) in the plan's
   plane, the LQR in the perpendicular one, mapped back to the sagittal and
