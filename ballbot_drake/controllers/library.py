@@ -324,11 +324,6 @@ class LibraryPolicy:
         return c * par - s * perp, s * par + c * perp
 
     # values -------------------------------------------------------------------
-    def lqr_value(self, x8, anchor) -> float:
-        """The LQR's cost-to-go about the anchor (sagittal, coronal)."""
-        es, ec = x8[0:4] - anchor[0] * V, x8[4:8] - anchor[1] * V
-        return float(es @ self.S_lqr @ es + ec @ self.S_lqr @ ec)
-
     def lqr_free_value(self, x8) -> float:
         """The LQR's cost-to-go with the ball's position free (per plane)."""
         return float(x8[0:4] @ self.M_lqr @ x8[0:4] + x8[4:8] @ self.M_lqr @ x8[4:8])
