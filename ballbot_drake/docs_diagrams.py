@@ -29,6 +29,9 @@ def diagrams_to_render(config: Config) -> dict:
             "adapter drives)", build_diagram(config, "compound")),
         "closed_loop_mpc": ("the 3-D robot under the constrained MPC (control/mpc.py)",
                             build_diagram(config, "mpc")),
+        "closed_loop_library": ("the 3-D robot under the library controller: the bound's "
+                                "plans, each tracked by a time-varying LQR "
+                                "(controllers/library.py)", build_diagram(config, "library")),
         "lqr_design_model": ("the planar model closed with the speed loop, which Drake "
                              "linearises for the LQR", build_design_model(config)[0]),
     }

@@ -1,14 +1,15 @@
 """Episodes that stop when their outcome is known: the same outcomes, faster.
 
     python benchmarks/settled_episodes.py [--alpha-step 15 --beta-max 20 --beta-step 1]
-        [--controllers lqr compound] [--workers 2]
+        [--controllers lqr compound] [--workers 2] [--symmetry]
 
 Maps each controller on the grid twice in one run, with full-length
 episodes (``episode.settled_tilt_deg`` 0) and with the default stop in the
 LQR's region of attraction (ballbot_drake/settled.py), and prints for each:
 the cells whose outcome differs (the goal: none), the wall time of each and
 their ratio.  The default grid is the report grid (480 cells, about an hour
-on two cores for both controllers); ``--alpha-step 60 --beta-max 16
+on two cores for both controllers, about a quarter of it with
+``--symmetry``, which runs 5 of the 24 directions); ``--alpha-step 60 --beta-max 16
 --beta-step 2`` takes a few minutes.
 """
 
@@ -31,6 +32,9 @@ def main(argv=None) -> int:
     parser.add_argument("--controllers", nargs="+", default=["lqr", "compound"])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--config", type=Path, default=None)
+    parser.add_argument("--symmetry", action="store_true",
+                        help="fold each map by the robot's symmetry (run one direction of "
+                             "each orbit, as `ballbot recovery-map --symmetry`)")
     args = parser.parse_args(argv)
     grid = Grid(args.alpha_step, args.beta_max, args.beta_step)
     stopped = load_config(args.config)
@@ -43,7 +47,8 @@ def main(argv=None) -> int:
             policy = DEFAULT_POLICY if name == "compound" else None
             walls, outcomes = {}, {}
             for label, config in (("full", full), ("stopped", stopped)):
-                spec = make_spec(config, name, grid, config.episode.duration, policy)
+                spec = make_spec(config, name, grid, config.episode.duration, policy,
+                                 symmetry=args.symmetry)
                 start = time.perf_counter()
                 result = run_map(config, spec, Path(tmp) / name / label, workers=args.workers,
                                  progress=False)

@@ -6,6 +6,7 @@ plans toward alpha 120, from 11 and 13 deg at rest, with 0.9 of the current
 limit; made by ``plan_library.build_and_save`` in about 30 s)."""
 
 import copy
+import json
 import math
 import subprocess
 import sys
@@ -161,3 +162,21 @@ def test_the_shipped_library_comes_to_rest_after_a_recovery(config):
     context = plant.GetMyContextFromRoot(result_runner.context)
     v = plant.EvalBodySpatialVelocityInWorld(context, result_runner.handles.model.ball)
     assert np.hypot(*v.translational()[:2]) <= 0.03
+
+
+def test_compare_maps_the_library_beside_the_lqr(tmp_path):
+    """`ballbot compare --also library`: its map, its comparison with the
+    LQR and its figure, on a grid of two tilts."""
+    from ballbot_drake.cli import main
+
+    out = tmp_path / "cmp"
+    assert main(["compare", "--alpha-step", "180", "--beta-max", "8", "--beta-step", "8",
+                 "--duration", "1.5", "--workers", "1", "--no-progress", "--also", "library",
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "comparison.json").read_text())
+    library = summary["library"]
+    assert library["summary"]["controller"] == "library"
+    assert library["summary"]["cells"] == 2
+    assert set(library) == {"summary", "area_ratio", "only_library", "only_lqr"}
+    assert (out / "library" / "summary.json").exists()
+    assert (out / "comparison_library.png").stat().st_size > 10_000

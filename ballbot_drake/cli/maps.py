@@ -8,6 +8,7 @@ module reads the options and prints the summaries.
 import json
 from pathlib import Path
 
+from .. import controllers
 from .common import (
     add_backend_options,
     add_config_option,
@@ -45,11 +46,12 @@ def add_maps_parsers(subparsers) -> None:
     p.set_defaults(func=run_recovery_map)
 
     p = subparsers.add_parser(
-        "compare", help="map LQR and compound (and MPC) on the same grid, side by side",
+        "compare", help="map LQR and compound (and others) on the same grid, side by side",
         description="Map the LQR and the compound controller on the same grid (into "
                     "--out/lqr and --out/compound), draw both maps and the cells only one of "
                     "them recovers (comparison.png), and print the area ratio. With --mpc, "
-                    "also the MPC (--out/mpc, comparison_mpc.png: MPC against LQR).")
+                    "also the MPC (--out/mpc, comparison_mpc.png: MPC against LQR); with --also "
+                    "library, the library controller the same way.")
     p.add_argument("--policy", type=Path,
                    help="policy file (default: the shipped training/policies/compound_ddpg.pt)")
     add_grid_options(p)
@@ -58,6 +60,12 @@ def add_maps_parsers(subparsers) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--mpc", action="store_true",
                    help="map the constrained MPC too (--controller mpc)")
+    others = [n for n in controllers.names(cli=True)
+              if n not in ("lqr", "compound", "mpc") and not controllers.get(n).takes_policy]
+    p.add_argument("--also", nargs="+", choices=others, default=[], metavar="NAME",
+                   help="more controllers to map beside them, each into --out/NAME and "
+                        "drawn against the LQR in comparison_NAME.png "
+                        f"(choices: {', '.join(others)}; e.g. --also library)")
     p.add_argument("--json", action="store_true", help="print the summaries as JSON")
     add_config_option(p)
     p.set_defaults(func=run_compare)
@@ -87,10 +95,13 @@ def run_compare(args) -> int:
     config = config_from(args)
     maps, out = compare_maps(config, grid_from(args), duration_from(args, config),
                              policy_path_from(args.policy), args.out, mpc=args.mpc,
-                             symmetry=args.symmetry, **backend_from(args))
+                             symmetry=args.symmetry, others=tuple(dict.fromkeys(args.also)),
+                             **backend_from(args))
+    figures = ["comparison.png"]
     plot_comparison(maps["lqr"], maps["compound"], args.out / "comparison.png")
-    if args.mpc:
-        plot_comparison(maps["lqr"], maps["mpc"], args.out / "comparison_mpc.png")
+    for name in (["mpc"] if args.mpc else []) + list(dict.fromkeys(args.also)):
+        plot_comparison(maps["lqr"], maps[name], args.out / f"comparison_{name}.png")
+        figures.append(f"comparison_{name}.png")
     (args.out / "comparison.json").write_text(json.dumps(out, indent=2) + "\n")
     if args.json:
         print(json.dumps(out))
@@ -105,7 +116,13 @@ def run_compare(args) -> int:
             m = out["mpc"]
             print(f"area ratio MPC/LQR: {_ratio(m['area_ratio'])}; cells only the MPC "
                   f"recovers: {m['only_mpc']}, only the LQR: {m['only_lqr']}")
-        print(f"wrote {args.out}/comparison.png" + (", comparison_mpc.png" if args.mpc else ""))
+        for name in dict.fromkeys(args.also):
+            m = out[name]
+            print_map_summary(m["summary"])
+            print(f"area ratio {name}/LQR: {_ratio(m['area_ratio'])}; cells only the "
+                  f"{name} controller recovers: {m[f'only_{name}']}, only the LQR: "
+                  f"{m['only_lqr']}")
+        print(f"wrote {args.out}/" + ", ".join(figures))
     return 0
 
 
