@@ -32,6 +32,9 @@ def main(argv=None) -> int:
     parser.add_argument("--controllers", nargs="+", default=["lqr", "compound"])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--config", type=Path, default=None)
+    parser.add_argument("--out", type=Path, default=None,
+                        help="keep the maps in OUT/CONTROLLER/{full,stopped} (default: a "
+                             "temporary folder); a map already there resumes")
     parser.add_argument("--symmetry", action="store_true",
                         help="fold each map by the robot's symmetry (run one direction of "
                              "each orbit, as `ballbot recovery-map --symmetry`)")
@@ -43,6 +46,7 @@ def main(argv=None) -> int:
     print(f"grid: {len(grid.cells())} cells; stop region: inclination up to "
           f"{stopped.episode.settled_tilt_deg:g} deg; {args.workers} workers")
     with tempfile.TemporaryDirectory() as tmp:
+        root = args.out if args.out is not None else Path(tmp)
         for name in args.controllers:
             policy = DEFAULT_POLICY if name == "compound" else None
             walls, outcomes = {}, {}
@@ -50,7 +54,7 @@ def main(argv=None) -> int:
                 spec = make_spec(config, name, grid, config.episode.duration, policy,
                                  symmetry=args.symmetry)
                 start = time.perf_counter()
-                result = run_map(config, spec, Path(tmp) / name / label, workers=args.workers,
+                result = run_map(config, spec, root / name / label, workers=args.workers,
                                  progress=False)
                 walls[label] = time.perf_counter() - start
                 outcomes[label] = {(c.alpha_deg, c.beta_deg): c.outcome for c in result.cells}
