@@ -3,8 +3,9 @@
     ballbot simulate   one recovery: JSON summary, time plot, HTML replay
     ballbot design     the LQR design (A, B, K, closed-loop poles)
     ballbot diagrams   render every diagram the project builds to SVG
-    ballbot train      DDPG training (see training/configs/*.yaml)
+    ballbot train      DDPG, TD3 or SAC training (see training/configs/*.yaml)
     ballbot evaluate   run a saved policy on a gymnasium environment
+    ballbot study      training runs, algorithms x seeds, as tasks (local pool or Ray)
     ballbot recovery-map   the initial tilts a controller recovers from
     ballbot compare    LQR and compound maps side by side
     ballbot demo       the main job: maps, comparison, time figures, replays
@@ -13,7 +14,7 @@
     ballbot library    the plans of the library controller (build, info)
 
 One module a command group: ``simulate.py``, ``design.py``, ``diagrams.py``,
-``train.py`` (train, evaluate), ``maps.py`` (recovery-map, compare),
+``train.py`` (train, evaluate, study), ``maps.py`` (recovery-map, compare),
 ``bound.py``, ``library.py``, ``robustness.py`` and ``demo.py``, each with its
 ``add_*_parser(subparsers)`` (which sets
 ``func``) and its ``run_*(args) -> exit code``; what they share (the
@@ -49,19 +50,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="ballbot",
         description="A ball-balancing robot in Drake: simulate recoveries, design the LQR, "
-                    "train and evaluate a DDPG residual, map recovery areas.")
+                    "train and evaluate a learned residual, map recovery areas.")
     parser.add_argument("--version", action="version", version=f"ballbot-drake {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     add_simulate_parser(sub)
     add_design_parser(sub)
     add_diagrams_parser(sub)
     try:
-        from .train import add_evaluate_parser, add_train_parser
+        from .train import add_evaluate_parser, add_study_parser, add_train_parser
     except ImportError as err:  # pragma: no cover - torch missing
         sys.stderr.write(f"note: train/evaluate unavailable ({err})\n")
     else:
         add_train_parser(sub)
         add_evaluate_parser(sub)
+        add_study_parser(sub)
     add_maps_parsers(sub)
     add_demo_parser(sub)
     add_bound_parser(sub)

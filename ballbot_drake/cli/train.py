@@ -45,10 +45,10 @@ def default_config(env_id: str) -> tuple[Path | None, str]:
 
 def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
-        "train", help="train DDPG on a gymnasium environment",
-        description="Train DDPG (see training/configs/*.yaml). Writes checkpoint.pt, "
-                    "progress.csv, episodes.csv, learning_curve.png, policy.pt and "
-                    "policy.json into --out.")
+        "train", help="train DDPG, TD3 or SAC on a gymnasium environment",
+        description="Train DDPG, TD3 or SAC (--algorithm; see training/configs/*.yaml). "
+                    "Writes checkpoint.pt, progress.csv, episodes.csv, learning_curve.png, "
+                    "policy.pt and policy.json into --out.")
     defaults = ", ".join(f"training/configs/{name} for {env}"
                          for env, name in DEFAULT_CONFIGS.items())
     p.add_argument("--config", type=Path,
@@ -85,6 +85,70 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_train)
     return p
+
+
+def add_study_parser(subparsers) -> argparse.ArgumentParser:
+    from .common import add_backend_options
+
+    p = subparsers.add_parser(
+        "study", help="train algorithms x seeds, each run a task (local pool or Ray)",
+        description="Train every --algorithms x --seeds run from one training YAML, each in "
+                    "OUT/ALGORITHM_sSEED, as tasks of the maps' runner (a local process pool "
+                    "or Ray). The same command again resumes: finished runs are skipped, "
+                    "unfinished ones continue from their checkpoints; a larger --steps "
+                    "continues every run; new seeds or algorithms start only those runs. "
+                    "Writes study.json, study.csv and study.png (the evaluations against "
+                    "environment steps) into --out. Each run is one process; runs go in "
+                    "parallel by --workers.")
+    p.add_argument("--config", type=Path, required=True,
+                   help="training YAML (e.g. training/configs/map_task.yaml)")
+    p.add_argument("--algorithms", nargs="+", default=None, metavar="NAME",
+                   help="algorithms, names in training/algorithms.py (default: all of them: "
+                        "ddpg td3 sac)")
+    p.add_argument("--seeds", nargs="+", type=int, default=[1], metavar="SEED",
+                   help="seeds (default: 1)")
+    p.add_argument("--steps", type=int, required=True,
+                   help="environment steps each run is trained to (train.total_steps)")
+    p.add_argument("--out", type=Path, required=True, help="the study's folder")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override any config field in every run (repeatable; as for train)")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    add_backend_options(p)
+    p.set_defaults(func=run_study)
+    return p
+
+
+def run_study(args) -> int:
+    from ..cells import CellsError
+    from ..training.algorithms import ALGORITHMS
+    from ..training.errors import TrainingError
+    from ..training.study import make_spec
+    from ..training.study import run_study as study
+
+    try:
+        spec = make_spec(args.config, _overrides(args), args.algorithms or list(ALGORITHMS),
+                         args.seeds,
+                         args.steps)
+        rows = study(spec, args.out, workers=args.workers, backend=args.backend,
+                     ray_address=args.ray_address, progress=not args.no_progress)
+    except (ConfigError, TrainingError, CellsError) as err:
+        return _error("study", err)
+    except KeyboardInterrupt:
+        return 130
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    print(f"{'run':<12} {'steps':>9} {'wall s':>8} {'final':>22} {'best (step)':>22}")
+    for r in rows:
+        def show(rec, ret):
+            return f"recovered {rec:.0%}" if rec is not None else f"return {ret:.1f}"
+        best = show(r["best_recovered_fraction"], r["best_mean_return"]) \
+            if r["best_step"] is not None else "-"
+        print(f"{r['run']:<12} {r['trained_steps']:>9} {r['wall_s']:>8.0f} "
+              f"{show(r['final_recovered_fraction'], r['final_mean_return']):>22} "
+              f"{best + ' (' + str(r['best_step']) + ')':>22}")
+    print(f"wrote {args.out}/study.json, study.csv, study.png")
+    return 0
 
 
 def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
