@@ -1,8 +1,6 @@
 """`ballbot study`: runs of algorithms x seeds as tasks, resumable run by run."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -60,12 +58,13 @@ def test_another_config_in_the_same_folder_is_refused(tmp_path):
     (["--set", "train.env_workers=2"], "one process"),
     (["--steps", "0"], "positive"),
 ])
-def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message, capsys):
+    from ballbot_drake.cli import main
+
     base = ["--config", str(CONFIGS / "pendulum.yaml"), "--steps", "200",
             "--out", str(tmp_path / "s")]
-    proc = subprocess.run([sys.executable, "-m", "ballbot_drake", "study", *base, *args],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert main(["study", *base, *args]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], lines
+    assert not (tmp_path / "s").exists()  # nothing written
 
