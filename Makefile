@@ -25,10 +25,12 @@ lint: $(STAMP)
 
 # The tests on every core (pytest-xdist): loadgroup keeps the tests of one
 # xdist_group mark on one worker (docs/benchmarks.md, "The test suite").
-# TEST_WORKERS=0 runs them in this one process.
+# TEST_WORKERS=0 runs them in this one process; PYTEST_ARGS adds options
+# (make test PYTEST_ARGS=--durations=20 lists the slowest tests).
 TEST_WORKERS ?= auto
+PYTEST_ARGS ?=
 test: lint
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup $(PYTEST_ARGS)
 
 diagrams: $(STAMP)
 	$(BIN)/ballbot diagrams --out diagrams
