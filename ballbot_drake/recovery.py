@@ -147,9 +147,10 @@ class EpisodeResult:
     real_time_factor: float
     policy_failed: bool = False  # the controller stopped the episode (a non-finite action)
     settled_at_s: float | None = None  # stopped then, in the settled region (run's doc)
-    # The controller's own figures (``Controller.stats``): the MPC's solves,
-    # their wall time in ms (median, p95, max), failures; None for the others
-    mpc_solves: dict | None = None
+    # The controller's own figures (``Controller.stats``): the MPC's solves
+    # and the library's updates and plan switches, their wall time in ms
+    # (median, p95, max), failures; None for controllers without any
+    controller_stats: dict | None = None
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def summary(self) -> dict:
@@ -346,7 +347,7 @@ class EpisodeRunner:
             real_time_factor=float(sim_time / wall) if wall > 0 else float("inf"),
             policy_failed=bool(policy_failed),
             settled_at_s=self._settled_at,
-            mpc_solves=self.handles.controller.stats(self.handles.controller_ports),
+            controller_stats=self.handles.controller.stats(self.handles.controller_ports),
             trajectory=traj,
         )
 

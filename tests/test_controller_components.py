@@ -75,7 +75,7 @@ def test_episode_runner_runs_the_toy_by_name_and_as_an_instance(config):
     first = runner.run(30.0, 5.0, 2.0)
     assert first.controller == "toy_pd" and first.recovered, first.summary()
     again = runner.run(30.0, 5.0, 2.0)
-    assert again.mpc_solves == {"episodes": 2}  # its reset ran before each episode
+    assert again.controller_stats == {"episodes": 2}  # its reset ran before each episode
     assert again.final_tilt_deg == first.final_tilt_deg  # deterministic
     weak = EpisodeRunner(config, ToyPD(kp=20.0, kd=1.0, kv=0.0), log=False).run(30.0, 5.0, 2.0)
     assert weak.fell  # the options reach the diagram

@@ -110,7 +110,7 @@ def test_a_tilt_between_two_plans_recovers_within_the_drives_limits(config, runn
     motor = config.motor
     assert np.abs(traj.motor_torque).max() <= motor.current_torque_limit * (1 + 1e-9)
     assert np.abs(traj.motor_speed).max() < motor.no_load_speed
-    assert result.mpc_solves["updates"] == 300 and result.mpc_solves["switches"] >= 1
+    assert result.controller_stats["updates"] == 300 and result.controller_stats["switches"] >= 1
 
 
 def test_a_pushed_robot_switches_plan(config, tiny):

@@ -88,7 +88,7 @@ def test_mpc_same_tilt_twice_same_trajectory(runner):
     a, b = first.trajectory, second.trajectory
     np.testing.assert_array_equal(a.tilt_x, b.tilt_x)
     np.testing.assert_array_equal(a.motor_torque, b.motor_torque)
-    assert first.mpc_solves["solves"] == second.mpc_solves["solves"] == 150
+    assert first.controller_stats["solves"] == second.controller_stats["solves"] == 150
 
 
 def test_mpc_recovers_where_the_lqr_falls(runner):

@@ -72,14 +72,13 @@ def run_simulate(args) -> int:
         print(f"{args.controller}: alpha {args.alpha:g} deg, beta {args.beta:g} deg -> "
               f"{outcome}; max tilt {result.max_tilt_deg:.2f} deg, final "
               f"{result.final_tilt_deg:.2f} deg; {result.real_time_factor:.1f}x real time")
-        if result.mpc_solves is not None and result.mpc_solves.get("solves"):
-            m = result.mpc_solves
+        m = result.controller_stats or {}
+        if m.get("solves"):
             print(f"mpc: {m['solves']} QPs ({m['unconstrained']} with no limit active), "
                   f"median {m['median_ms']:.2f} ms, 95th percentile {m['p95_ms']:.2f} ms, "
                   f"max {m['max_ms']:.2f} ms; {m['failures']} horizon QPs infeasible (limits "
                   "met at the first step only)")
-        elif result.mpc_solves is not None and result.mpc_solves.get("median_ms") is not None:
-            m = result.mpc_solves
+        elif m.get("median_ms") is not None:
             print(f"{args.controller}: {m['updates']} updates, median {m['median_ms']:.2f} ms, "
                   f"95th percentile {m['p95_ms']:.2f} ms, max {m['max_ms']:.2f} ms; "
                   f"{m['switches']} plan choices")
