@@ -34,7 +34,7 @@ def add_bound_parser(subparsers) -> None:
                    help="nonlinear solver from the Drake wheel (default: %(default)s)")
     p.add_argument("--knots", type=int, default=31,
                    help="collocation knots (default: %(default)s)")
-    p.add_argument("--tolerance", type=number_arg("tolerance", positive=True), default=0.5,
+    p.add_argument("--tolerance", type=number_arg("tolerance", positive=True), default=0.25,
                    help="the refinement's step, degrees (default: %(default)s)")
     p.add_argument("--beta-max", type=number_arg("beta max", positive=True), default=30.0,
                    help="the largest tilt tried, degrees (default: %(default)s)")
