@@ -28,6 +28,7 @@ import csv
 import hashlib
 import itertools
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -166,16 +167,18 @@ def read_progress(run_dir) -> list[dict]:
 
 # --- the study ------------------------------------------------------------------------
 
-def run_study(spec: StudySpec, out_dir, *, workers: int | None = 1, backend: str = "process",
+def run_study(spec: StudySpec, out_dir, *, workers: int | None = None, backend: str = "process",
               ray_address: str | None = None, progress: bool = True) -> list[dict]:
     """Runs every (algorithm, seed) of ``spec`` to ``spec.steps`` (those
-    finished in ``out_dir`` before are skipped), writes study.json, study.csv
+    finished in ``out_dir`` before are skipped), ``workers`` at a time (None:
+    one a core), writes study.json, study.csv
     and study.png, and returns the rows of the runs of ``spec``."""
     out_dir = Path(out_dir)
     runs = spec.runs()
     task = CellTask(_init, (spec, str(out_dir.resolve())), _run, _key)
     result = run_resumable(out_dir, spec.manifest(), runs, task,
-                           workers=min(workers or len(runs), len(runs)), backend=backend,
+                           workers=min(workers or os.cpu_count() or 1, len(runs)),
+                           backend=backend,
                            ray_address=ray_address, progress=progress, desc="runs")
     rows = [result.rows[r] for r in runs]
     write_outputs(out_dir, rows)
