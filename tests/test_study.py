@@ -68,3 +68,18 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message, capsys):
     assert len(lines) == 1 and message in lines[0], lines
     assert not (tmp_path / "s").exists()  # nothing written
 
+
+
+def test_the_command_runs_a_study_and_its_workers_are_runs_at_once(tmp_path, capsys):
+    """--workers is how many runs go at once, not the runs' env workers."""
+    from ballbot_drake.cli import main
+
+    sets = [f"--set={k}={json.dumps(v)}" for k, v in small().items()]
+    out = tmp_path / "s"
+    assert main(["study", "--config", str(CONFIGS / "pendulum.yaml"), "--algorithms", "ddpg",
+                 "--seeds", "4", "--steps", "200", "--workers", "1", "--no-progress",
+                 "--out", str(out), *sets]) == 0
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert all(not k.startswith("train.env_workers") for k, _ in manifest["overrides"])
+    assert "ddpg_s4" in capsys.readouterr().out
+    assert json.loads((out / "study.json").read_text())[0]["trained_steps"] == 200

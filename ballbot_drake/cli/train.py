@@ -126,7 +126,9 @@ def run_study(args) -> int:
     from ..training.study import run_study as study
 
     try:
-        spec = make_spec(args.config, _overrides(args), args.algorithms or list(ALGORITHMS),
+        # --workers here is runs at once (not train.env_workers): only --set overrides.
+        spec = make_spec(args.config, _set_overrides(args.set),
+                         args.algorithms or list(ALGORITHMS),
                          args.seeds,
                          args.steps)
         rows = study(spec, args.out, workers=args.workers, backend=args.backend,
@@ -176,9 +178,10 @@ def _error(command: str, message) -> int:
     return 2
 
 
-def _overrides(args) -> dict:
+def _set_overrides(items) -> dict:
+    """--set FIELD=VALUE items as {field: value} (VALUE read as YAML)."""
     overrides = {}
-    for item in args.set:
+    for item in items:
         name, sep, text = item.partition("=")
         if not sep or not name.strip():
             raise ConfigError(f"--set expects FIELD=VALUE, got {item!r}")
@@ -187,6 +190,12 @@ def _overrides(args) -> dict:
         except Exception:
             raise ConfigError(f"--set {name}: cannot read {text!r} as a YAML value") from None
         overrides[name.strip()] = value
+    return overrides
+
+
+def _overrides(args) -> dict:
+    """train's overrides: --set, then the options that name a config field."""
+    overrides = _set_overrides(args.set)
     for flag, name in (("env", "env_id"), ("algorithm", "algorithm"),
                        ("steps", "train.total_steps"),
                        ("seed", "train.seed"), ("eval_every", "train.eval_every"),
