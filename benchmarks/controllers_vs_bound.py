@@ -92,7 +92,7 @@ def main():
                    False: f"falls ({r.get('replay_fall_reason')})",
                    None: r.get("replay_note", "-")}[r.get("replay_recovered")]
         print(f"| {alpha:g} | " + " | ".join(f"{edge(maps[n], alpha):g}" for n in names)
-              + f" | {r['beta_bound_deg']:.1f} | {rep} |")
+              + f" | {r['beta_bound_deg']:g} | {rep} |")
     if args.figure is not None:
         from ballbot_drake.plots import plot_bound
 
