@@ -1,5 +1,6 @@
 """The physical limit of recovery (ballbot_drake/bound.py, ``ballbot bound``)."""
 
+import copy
 import json
 import math
 import subprocess
@@ -206,3 +207,26 @@ def test_a_torque_about_the_tilted_axis_tips_the_body_out_of_the_plane(config):
     perp, lag = out_of_plane_deg(plain)
     assert perp < 0.3 and lag < 0.6
     assert replay(config, a, plain).recovered
+
+
+def test_the_bound_is_the_same_for_a_config_that_keeps_the_planar_model(config):
+    """The bound reads the planar model and the drives' and contacts'
+    limits, nothing of the 3-D simulation: a finer plant step, another ball
+    mesh or other contact damping leave the optimised motion as it was, to
+    the bit; a change to the planar model (the body's mass) moves it."""
+    from ballbot_drake.bound import BoundSettings
+
+    s = BoundSettings(knots=11, multistart=False)
+    base = check_recovery(config, 120.0, 8.0, s)
+    other = copy.deepcopy(config)
+    other.contact.time_step = 0.0005
+    other.contact.ball_mesh = "icosphere"
+    other.contact.hunt_crossley_dissipation *= 2
+    same = check_recovery(other, 120.0, 8.0, s)
+    assert base.feasible and same.feasible
+    np.testing.assert_array_equal(base.state, same.state)
+    np.testing.assert_array_equal(base.torque, same.torque)
+    heavier = copy.deepcopy(config)
+    heavier.robot.mass_above_ball *= 1.1
+    moved = check_recovery(heavier, 120.0, 8.0, s)
+    assert moved.feasible and not np.array_equal(moved.torque, base.torque)
