@@ -1,0 +1,168 @@
+"""Sample efficiency against the limit: a study's actors on a validation grid
+that reaches the bound, against environment steps.
+
+    python benchmarks/sample_efficiency.py STUDY [STUDY ...] [--every K]
+        [--workers N] [--out sample_efficiency.png]
+
+STUDY is a ``ballbot study`` folder (or any folder of run folders) whose runs
+kept their evaluated actors (``--set train.keep_evaluated_actors=true``:
+``RUN/actors/step_NNNNNN.pt``).  Each K-th actor of each run (and its last)
+is mapped as the compound controller on the limit's validation grid: alpha
+= 7.5 + 15 k deg (24 directions, between the report grid's), beta = 10.5 to
+18.5 by 1 (216 cells: from the LQR's edge up to the bound's), 5 s episodes.
+The grid's directions form four orbits of six under the robot's symmetry, so
+one direction of each is run (36 cells) and counts for its orbit, as
+``--symmetry`` maps do (refused for a controller that is not symmetric).
+The LQR, the MPC and the library controller are mapped on the same grid and
+drawn as lines, with the bound: the cells at or below it, the bound at a
+direction between two of the report grid's taken as the lower of theirs
+(``docs/figures/bound_refined.json``; an estimate: the bound was not solved
+there).  Results are kept in STUDY/sample_efficiency.json, so a second call
+maps only the new actors.
+"""
+
+import argparse
+import hashlib
+import json
+import os
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ALPHAS = [7.5 + 15.0 * k for k in range(24)]
+BETAS = [10.5 + k for k in range(9)]
+BOUND_ROWS = ROOT / "docs" / "figures" / "bound_refined.json"
+CACHE = "sample_efficiency.json"
+REFERENCES = ("lqr", "mpc", "library")
+
+
+def representatives(config) -> dict[float, int]:
+    """One direction of each orbit of ALPHAS, with the orbit's size."""
+    from ballbot_drake.symmetry import direction_orbit
+
+    reps, seen = {}, set()
+    for a in ALPHAS:
+        if a in seen:
+            continue
+        orbit = direction_orbit(a, config.robot.wheel_azimuths_deg)
+        if not all(any(abs(o - b) < 1e-6 for b in ALPHAS) for o in orbit):
+            raise SystemExit(f"the validation grid is not closed under the symmetry at {a}")
+        seen.update(b for b in ALPHAS for o in orbit if abs(o - b) < 1e-6)
+        reps[a] = len(orbit)
+    return reps
+
+
+def recovered(config, controller, policy, reps, workers, betas) -> int:
+    """Recovered cells of the whole grid (each run cell counted for its orbit)."""
+    from ballbot_drake import controllers
+    from ballbot_drake.cells import run_cells
+    from ballbot_drake.maps import episode_task, symmetry_refusal
+
+    reason = symmetry_refusal(config, controllers.make(controller))
+    if reason:
+        raise SystemExit(f"{controller}: cannot fold the grid by the symmetry: {reason}")
+    rows = []
+    run_cells(episode_task(config, controller, None if policy is None else str(policy)),
+              [(a, b, 5.0) for a in reps for b in betas], rows.append,
+              workers=min(workers, len(reps) * len(betas)))
+    return sum(reps[r["alpha_deg"]] for r in rows if r["outcome"] == "recovered")
+
+
+def bound_cells(betas) -> int:
+    rows = {r["alpha_deg"]: r["beta_bound_deg"] for r in json.loads(BOUND_ROWS.read_text())}
+    count = 0
+    for a in ALPHAS:
+        lower, upper = (a - 7.5) % 360.0, (a + 7.5) % 360.0
+        bound = min(rows[lower], rows[upper])
+        count += sum(b <= bound + 1e-9 for b in betas)
+    return count
+
+
+def actors(run_dir: Path, every: int) -> list[tuple[int, Path]]:
+    found = sorted((int(p.stem.split("_")[1]), p) for p in (run_dir / "actors").glob("step_*.pt"))
+    picked = found[::every]
+    if found and found[-1] not in picked:
+        picked.append(found[-1])
+    return picked
+
+
+def sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("studies", nargs="+", type=Path, help="study folders")
+    parser.add_argument("--every", type=int, default=1,
+                        help="map every K-th kept actor of each run (and its last; default 1)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--out", type=Path, default=Path("sample_efficiency.png"))
+    parser.add_argument("--betas", type=float, nargs="+", default=BETAS,
+                        help="the grid's inclinations, deg (default: 10.5 to 18.5 by 1); "
+                             "the cache is kept per grid")
+    args = parser.parse_args()
+    if args.every < 1 or args.workers < 1:
+        parser.error("--every and --workers must be at least 1")
+    from ballbot_drake.params import load_config
+
+    config = load_config()
+    reps = representatives(config)
+    betas = sorted(args.betas)
+    grid_key = ",".join(f"{b:g}" for b in betas)
+    cache_path = args.studies[0] / CACHE
+    cache = json.loads(cache_path.read_text()) if cache_path.is_file() else {}
+
+    def remember(key, compute):
+        key = f"{grid_key}|{key}"
+        if key not in cache:
+            cache[key] = compute()
+            cache_path.write_text(json.dumps(cache, indent=1) + "\n")
+        return cache[key]
+
+    lines = {name: remember(f"reference:{name}",
+                            lambda name=name: recovered(config, name, None, reps, args.workers,
+                                                        betas))
+             for name in REFERENCES}
+    lines["bound (estimate)"] = bound_cells(betas)
+    curves = {}
+    for study in args.studies:
+        for run_dir in sorted(p for p in study.iterdir() if (p / "actors").is_dir()):
+            points = []
+            for step, path in actors(run_dir, args.every):
+                key = f"actor:{run_dir.name}:{step}:{sha(path)}"
+                n = remember(key, lambda path=path: recovered(config, "compound", path, reps,
+                                                              args.workers, betas))
+                points.append((step, n))
+                print(f"{run_dir.name} step {step}: {n} of {len(ALPHAS) * len(betas)}",
+                      flush=True)
+            curves[f"{study.name}/{run_dir.name}"] = points
+    for name, n in lines.items():
+        print(f"{name}: {n} of {len(ALPHAS) * len(betas)}")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.8))
+    for name, points in curves.items():
+        if points:
+            ax.plot(*zip(*points), marker=".", label=name)
+    styles = {"lqr": ":", "mpc": "-.", "library": "--", "bound (estimate)": "-"}
+    for name, n in lines.items():
+        ax.axhline(n, color="grey" if name != "bound (estimate)" else "black",
+                   ls=styles[name], lw=1.2, label=name)
+    ax.set_ylim(0, len(ALPHAS) * len(betas) * 1.02)
+    ax.set_xlim(left=0)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel(f"recovered cells of {len(ALPHAS) * len(betas)} (validation grid, "
+                  f"β {betas[0]:g}-{betas[-1]:g}°)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=120)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
