@@ -108,10 +108,32 @@ _OUT: Path | None = None
 def _init(spec: StudySpec, out_dir: str, *, one_thread: bool) -> None:
     global _SPEC, _OUT
     _SPEC, _OUT = spec, Path(out_dir)
-    if one_thread:
+    if one_thread:  # a worker process (or a Ray actor)
         import torch
 
         torch.set_num_threads(1)
+        _interrupt_when_orphaned()
+
+
+def _interrupt_when_orphaned() -> None:
+    """Linux: a SIGINT to this worker when the process that started it ends,
+    however it ends (a kill, a lost terminal).  The run then saves its
+    checkpoint and stops, as on Ctrl-C, instead of training on for hours
+    beside the next invocation of the study, which would resume the same
+    run.  Elsewhere nothing is done."""
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+    except OSError:
+        return
+    PR_SET_PDEATHSIG = 1
+    # Started in the background by a script, the worker inherits SIGINT
+    # ignored; it is this worker's own signal now, so Python's handler.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGINT) == 0 and os.getppid() == 1:
+        os.kill(os.getpid(), signal.SIGINT)  # the parent was gone already
 
 
 def _run(item: tuple) -> dict:
