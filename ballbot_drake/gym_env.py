@@ -207,6 +207,8 @@ class BallbotRecoveryEnv(DrakeGymEnv):
                              f"{alpha}, {beta}")
         self._alpha, self._beta = float(alpha), float(beta)
         self._fall = None
+        h = self._handles  # the controller's own per-episode state (the library's logs)
+        h.controller.reset(h.controller_ports)
         simulator = self.simulator
         context = simulator.get_mutable_context()
         context.SetTime(0.0)

@@ -205,6 +205,10 @@ class ControllerParams:
     # sets it, so the shipped policy learned through the blend it acts with).
     # [ours: why, docs/results.md]
     residual_wedge_blend_deg: float = 5.0
+    # What the residual is added to: "lqr" (the paper's compound controller)
+    # or "library" (the library controller's command, controllers/library.py:
+    # a residual learned on top of the bound's tracked plans).
+    residual_base: str = "lqr"
     # Viscous damping of the planar model [assumption: small, identified
     # from the 3-D plant's rolling resistance; see tests].
     mu_theta: float = 0.05  # N m s/rad, ball-floor
@@ -326,6 +330,7 @@ class Config:
 _APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
 _BALL_FLOOR = ("compliant_ball", "compliant_floor", "point")
 _BALL_MESHES = ("drake", "icosphere")
+_RESIDUAL_BASES = ("lqr", "library")
 _SATURATIONS = ("per_motor", "common_scale")
 _MPC_SOLVERS = ("osqp", "clarabel", "scs")
 
@@ -471,6 +476,8 @@ def validate(config: Config) -> Config:
              f"must be an integer in [1, 64], got {c.ball_icosphere_frequency!r}")
     _require(0 <= k.residual_gate_deg < 45, "controller.residual_gate_deg",
              f"must lie in [0, 45) degrees, got {k.residual_gate_deg}")
+    _require(k.residual_base in _RESIDUAL_BASES, "controller.residual_base",
+             f"must be one of {_RESIDUAL_BASES}, got {k.residual_base!r}")
     t = config.truth
     for name in _TRUTH_FACTORS:
         value = getattr(t, name)

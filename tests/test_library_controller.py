@@ -180,3 +180,28 @@ def test_compare_maps_the_library_beside_the_lqr(tmp_path):
     assert set(library) == {"summary", "area_ratio", "only_library", "only_lqr"}
     assert (out / "library" / "summary.json").exists()
     assert (out / "comparison_library.png").stat().st_size > 10_000
+
+
+def test_the_gym_env_learns_on_top_of_the_library_with_residual_base_library():
+    """controller.residual_base: library puts the library controller under
+    the residual: with a zero action the env recovers 15 deg toward 120 deg,
+    where the LQR under it falls; an unknown base is refused."""
+    from ballbot_drake.gym_env import BallbotRecoveryEnv
+    from ballbot_drake.params import ConfigError, load_config, validate
+
+    outcomes = {}
+    for base in ("lqr", "library"):
+        cfg = load_config()
+        cfg.controller.residual_base = base
+        env = BallbotRecoveryEnv(cfg)
+        env.reset(seed=0, options={"alpha_deg": 120.0, "beta_deg": 15.0})
+        done = False
+        while not done:
+            _, _, terminated, truncated, info = env.step(np.zeros(2))
+            done = terminated or truncated
+        outcomes[base] = info["recovered"]
+    assert outcomes == {"lqr": False, "library": True}
+    cfg = load_config()
+    cfg.controller.residual_base = "mpc"
+    with pytest.raises(ConfigError, match="residual_base"):
+        validate(cfg)

@@ -1,5 +1,7 @@
 """"compound": the LQR plus a learned residual on the virtual-wheel target
-speeds, sagittal and coronal (the paper's compound controller).
+speeds, sagittal and coronal (the paper's compound controller); with
+``controller.residual_base: library`` the residual is added to the library
+controller's command instead (``library.py``).
 
 The residual comes from ``policy`` (a policy file or a loaded
 ``policy.Policy``, run by ``policy.PolicySystem``) or, without one, from the
@@ -33,13 +35,21 @@ class Compound(Controller):
     policy: object = None
 
     def add_to(self, builder, config, sensed) -> ControllerPorts:
-        lqr = add_lqr(builder, config, sensed)
+        base_systems = {}
+        if config.controller.residual_base == "library":
+            from .library import Library
+
+            base_ports = Library().add_to(builder, config, sensed)
+            base, base_systems = base_ports.virtual_target, base_ports.systems
+        else:
+            base = add_lqr(builder, config, sensed)
         adder = builder.AddNamedSystem("adder", Adder(2, 3))
-        builder.Connect(lqr, adder.get_input_port(0))
+        builder.Connect(base, adder.get_input_port(0))
         lift = builder.AddNamedSystem(
             "residual_to_virtual", MatrixGain(np.vstack([np.eye(2), np.zeros((1, 2))])))
         builder.Connect(lift.get_output_port(), adder.get_input_port(1))
-        ports = ControllerPorts(virtual_target=adder.get_output_port())
+        ports = ControllerPorts(virtual_target=adder.get_output_port(),
+                                systems=dict(base_systems))
         c = config.controller
         if self.policy is None:
             hold = builder.AddNamedSystem("residual_hold", GatedResidualHold(
@@ -63,6 +73,17 @@ class Compound(Controller):
     def reset(self, ports) -> None:
         if "policy" in ports.systems:
             ports.systems["policy"].reset_failure()
+        if "library" in ports.systems:  # controller.residual_base: library
+            from .library import Library
+
+            Library().reset(ports)
+
+    def stats(self, ports) -> dict | None:
+        if "library" in ports.systems:
+            from .library import Library
+
+            return Library().stats(ports)
+        return None
 
     def failure(self, ports) -> str | None:
         policy = ports.systems.get("policy")
