@@ -16,6 +16,9 @@ strings only, so that ``torch.load(weights_only=True)`` reads it)::
     residual_wedge_deg float or None, optional: the canonical wedge the
                        policy was trained in (``symmetry``); absent
                        or None: the robot's own frame
+    residual_base      str, optional: the controller the residual was
+                       trained on (``controller.residual_base``: "lqr" or
+                       "library"); absent: "lqr"
 
 ``load_policy(path)`` checks all of it and returns a ``Policy``; every problem
 raises ``PolicyFileError`` (a ValueError) with one sentence.
@@ -57,7 +60,7 @@ class Policy:
     """A loaded actor: ``act(obs)`` in the env's action units."""
 
     def __init__(self, actor: Actor, action_low, action_high, env_id=None, metadata=None,
-                 residual_wedge_deg: float | None = None):
+                 residual_wedge_deg: float | None = None, residual_base: str = "lqr"):
         self.actor = actor.eval()
         self.obs_dim, self.act_dim = actor.obs_dim, actor.act_dim
         self.action_low = np.asarray(action_low, dtype=np.float64)
@@ -66,6 +69,8 @@ class Policy:
         self.metadata = metadata or {}
         # The frame it acts in, as it was trained (None: the robot's).
         self.residual_wedge_deg = residual_wedge_deg
+        # The controller it was trained on top of (controller.residual_base).
+        self.residual_base = residual_base
 
     def check_observation_size(self, n: int) -> None:
         if int(n) != self.obs_dim:
@@ -86,6 +91,7 @@ class Policy:
 
 
 _FROM_ENV = object()
+RESIDUAL_BASES = ("lqr", "library")  # params.ControllerParams.residual_base
 
 
 def save_policy(path, actor, env, metadata: dict | None = None,
@@ -98,10 +104,11 @@ def save_policy(path, actor, env, metadata: dict | None = None,
     ``residual_wedge_deg``: the canonical wedge the policy acts in (default:
     the env's ``config.controller.residual_wedge_deg`` where it has one).
     """
+    config = getattr(getattr(env, "unwrapped", env), "config", None)
     if residual_wedge_deg is _FROM_ENV:
-        config = getattr(getattr(env, "unwrapped", env), "config", None)
         residual_wedge_deg = getattr(getattr(config, "controller", None),
                                      "residual_wedge_deg", None)
+    residual_base = getattr(getattr(config, "controller", None), "residual_base", "lqr")
     if not isinstance(actor, Actor):
         actor = actor.actor
     space = env.action_space
@@ -120,6 +127,7 @@ def save_policy(path, actor, env, metadata: dict | None = None,
         "env_id": getattr(spec, "id", None),
         "metadata": dict(metadata or {}),
         "residual_wedge_deg": None if residual_wedge_deg is None else float(residual_wedge_deg),
+        "residual_base": str(residual_base),
     }
     path = Path(path)
     atomic_torch_save(data, path)
@@ -223,6 +231,9 @@ def load_policy(path) -> Policy:
     if wedge is not None and not (isinstance(wedge, (int, float)) and not isinstance(wedge, bool)
                                   and math.isfinite(wedge)):
         raise bad(f"'residual_wedge_deg' must be None or a finite number, got {wedge!r}")
+    base = data.get("residual_base", "lqr")
+    if base not in RESIDUAL_BASES:
+        raise bad(f"'residual_base' must be one of {RESIDUAL_BASES}, got {base!r}")
     state = data["actor_state_dict"]
     if not isinstance(state, dict):
         raise bad("'actor_state_dict' must be a dict of tensors")
@@ -240,4 +251,4 @@ def load_policy(path) -> Policy:
                       f"('{name}' has shape {shape}, expected {tuple(tensor.shape)})")
     actor.load_state_dict(state)
     return Policy(actor, bounds["action_low"], bounds["action_high"], data["env_id"],
-                  data["metadata"], None if wedge is None else float(wedge))
+                  data["metadata"], None if wedge is None else float(wedge), base)

@@ -205,3 +205,21 @@ def test_the_gym_env_learns_on_top_of_the_library_with_residual_base_library():
     cfg.controller.residual_base = "mpc"
     with pytest.raises(ConfigError, match="residual_base"):
         validate(cfg)
+
+
+def test_a_policy_trained_on_the_library_is_refused_on_the_lqr(tmp_path, random_policy):
+    """The policy file records the base it was trained on; the compound
+    controller refuses it on another base, with one sentence."""
+    from ballbot_drake.diagram import build_diagram
+    from ballbot_drake.gym_env import BallbotRecoveryEnv
+    from ballbot_drake.params import load_config
+    from ballbot_drake.policy import load_policy
+    from ballbot_drake.policy_file import PolicyFileError
+
+    cfg = load_config()
+    cfg.controller.residual_base = "library"
+    path = random_policy(tmp_path / "p.pt", BallbotRecoveryEnv(cfg))
+    assert load_policy(path).residual_base == "library"
+    build_diagram(cfg, "compound", policy=path)  # its own base: fine
+    with pytest.raises(PolicyFileError, match="trained on top of the library"):
+        build_diagram(load_config(), "compound", policy=path)

@@ -64,6 +64,14 @@ class Compound(Controller):
 
             loaded = (load_policy(self.policy) if isinstance(self.policy, (str, Path))
                       else self.policy)
+            trained_on = getattr(loaded, "residual_base", "lqr")
+            if trained_on != c.residual_base:
+                from ..policy_file import PolicyFileError
+
+                raise PolicyFileError(
+                    f"the policy was trained on top of the {trained_on} controller, and "
+                    f"controller.residual_base is {c.residual_base!r}: give a --config with "
+                    f"residual_base: {trained_on}")
             policy = builder.AddNamedSystem("policy", PolicySystem(loaded, config))
             builder.Connect(sensed.observation, policy.get_input_port(0))
             builder.Connect(policy.get_output_port(0), lift.get_input_port())
