@@ -95,20 +95,22 @@ RESIDUAL_BASES = ("lqr", "library")  # params.ControllerParams.residual_base
 
 
 def save_policy(path, actor, env, metadata: dict | None = None,
-                residual_wedge_deg=_FROM_ENV) -> Path:
+                residual_wedge_deg=_FROM_ENV, residual_base=_FROM_ENV) -> Path:
     """Writes ``actor`` (an ``Actor``, or an object that holds one as ``.actor``:
     a training algorithm) atomically to ``path``.
 
     ``env`` supplies the Box bounds and the id (``env.spec.id``); it may also
     be any object with ``action_space`` (and optionally ``spec``).
     ``residual_wedge_deg``: the canonical wedge the policy acts in (default:
-    the env's ``config.controller.residual_wedge_deg`` where it has one).
+    the env's ``config.controller.residual_wedge_deg`` where it has one);
+    ``residual_base`` likewise (``controller.residual_base``, default "lqr").
     """
     config = getattr(getattr(env, "unwrapped", env), "config", None)
     if residual_wedge_deg is _FROM_ENV:
         residual_wedge_deg = getattr(getattr(config, "controller", None),
                                      "residual_wedge_deg", None)
-    residual_base = getattr(getattr(config, "controller", None), "residual_base", "lqr")
+    if residual_base is _FROM_ENV:
+        residual_base = getattr(getattr(config, "controller", None), "residual_base", "lqr")
     if not isinstance(actor, Actor):
         actor = actor.actor
     space = env.action_space

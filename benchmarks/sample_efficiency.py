@@ -18,7 +18,9 @@ drawn as lines, with the bound: the cells at or below it, the bound at a
 direction between two of the report grid's taken as the lower of theirs
 (``docs/figures/bound_refined.json``; an estimate: the bound was not solved
 there).  Results are kept in STUDY/sample_efficiency.json, so a second call
-maps only the new actors.
+maps only the new actors.  The maps run on the default configuration (or
+``--config``'s): actors trained on another env config (another wedge, or
+``controller.residual_base: library``) need that config given.
 """
 
 import argparse
@@ -96,6 +98,9 @@ def main() -> int:
                         help="map every K-th kept actor of each run (and its last; default 1)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=Path("sample_efficiency.png"))
+    parser.add_argument("--config", type=Path, default=None,
+                        help="the parameter YAML the actors were trained with (default: the "
+                             "defaults)")
     parser.add_argument("--betas", type=float, nargs="+", default=BETAS,
                         help="the grid's inclinations, deg (default: 10.5 to 18.5 by 1); "
                              "the cache is kept per grid")
@@ -104,7 +109,7 @@ def main() -> int:
         parser.error("--every and --workers must be at least 1")
     from ballbot_drake.params import load_config
 
-    config = load_config()
+    config = load_config(args.config)
     reps = representatives(config)
     betas = sorted(args.betas)
     grid_key = ",".join(f"{b:g}" for b in betas)

@@ -34,7 +34,8 @@ def main(argv=None) -> int:
     parser.add_argument("--config", type=Path, default=None)
     parser.add_argument("--out", type=Path, default=None,
                         help="keep the maps in OUT/CONTROLLER/{full,stopped} (default: a "
-                             "temporary folder); a map already there resumes")
+                             "temporary folder); a map already there resumes, and then its "
+                             "wall time counts only the cells run now")
     parser.add_argument("--symmetry", action="store_true",
                         help="fold each map by the robot's symmetry (run one direction of "
                              "each orbit, as `ballbot recovery-map --symmetry`)")

@@ -35,6 +35,13 @@ def test_a_study_runs_skips_what_is_done_and_continues_to_more_steps(tmp_path):
     assert run_study(spec, tmp_path, workers=1, progress=False) == rows
     assert (tmp_path / "ddpg_s3" / "checkpoint.pt").stat().st_mtime_ns == stamp
 
+    # A run trained to its steps whose row was lost (killed before it was
+    # recorded): its row is read back, nothing trains.
+    (tmp_path / "cells.jsonl").unlink()
+    again = run_study(spec, tmp_path, workers=1, progress=False)
+    assert [r["trained_steps"] for r in again] == [400, 400]
+    assert (tmp_path / "ddpg_s3" / "checkpoint.pt").stat().st_mtime_ns == stamp
+
     # More steps: every run continues from its checkpoint, its curve too.
     longer = make_spec(CONFIGS / "pendulum.yaml", small(), ["ddpg", "td3"], [3], 600)
     rows = run_study(longer, tmp_path, workers=1, progress=False)

@@ -285,6 +285,11 @@ def _check_policy_frame(env, policy) -> None:
             f"the policy acts in {name(policy.residual_wedge_deg)}, the environment in "
             f"{name(env_frame)} (controller.residual_wedge_deg); give --env-config")
     canonical_frame(config, policy.residual_wedge_deg)  # a wedge this robot has
+    if policy.residual_base != config.controller.residual_base:
+        raise PolicyFileError(
+            f"the policy was trained on top of the {policy.residual_base} controller, the "
+            f"environment's controller.residual_base is {config.controller.residual_base!r}; "
+            "give --env-config")
 
 
 def run_evaluate(args) -> int:

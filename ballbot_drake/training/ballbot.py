@@ -194,6 +194,15 @@ def policy_wedge_deg(config) -> float | None:
     return load_config(config.env_config or None).controller.residual_wedge_deg
 
 
+def policy_residual_base(config) -> str:
+    """The controller a policy trained as ``config`` learned on top of, as
+    its file records it: the env config's ``controller.residual_base`` for
+    the Ballbot envs, else "lqr"."""
+    if not is_ballbot(config.env_id):
+        return "lqr"
+    return load_config(config.env_config or None).controller.residual_base
+
+
 def wedge_frame(env, wedge_blend: bool):
     """The env's canonical frame (``symmetry.CanonicalFrame``) for an
     algorithm with ``wedge_blend`` on; None otherwise or where it has none."""

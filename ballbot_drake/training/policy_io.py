@@ -12,7 +12,7 @@ import gymnasium as gym
 
 from ballbot_drake.allocator import loaded as loaded_allocator
 from ballbot_drake.policy_file import atomic_write_bytes, save_policy
-from ballbot_drake.training.ballbot import policy_wedge_deg
+from ballbot_drake.training.ballbot import policy_residual_base, policy_wedge_deg
 from ballbot_drake.training.checkpoints import RunState
 from ballbot_drake.training.config import TrainingConfig, config_to_dict
 
@@ -37,6 +37,7 @@ class PolicyWriter:
         self.env_allocator = getattr(env, "allocator", None) or loaded_allocator()
         # The canonical wedge the policy learns in (the Ballbot envs' option).
         self.residual_wedge_deg = policy_wedge_deg(config)
+        self.residual_base = policy_residual_base(config)  # what the residual is added to
 
     def write(self, stem: str, algorithm, state: RunState, **extra) -> Path:
         """The actor of ``algorithm`` (an OffPolicyAlgorithm) as STEM; STEM may
@@ -48,7 +49,8 @@ class PolicyWriter:
                 "episodes": state.episodes_done, "wall_time": round(state.wall_time(), 3),
                 "env_allocator": self.env_allocator, **extra, "git_commit": self.git_commit}
         path = save_policy(self.run_dir / f"{stem}.pt", algorithm.actor, self.env, meta,
-                           residual_wedge_deg=self.residual_wedge_deg)
+                           residual_wedge_deg=self.residual_wedge_deg,
+                           residual_base=self.residual_base)
         atomic_write_bytes(self.run_dir / f"{stem}.json",
                            (json.dumps(meta, indent=2, allow_nan=True) + "\n").encode())
         return path

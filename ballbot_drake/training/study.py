@@ -7,7 +7,8 @@ algorithm, seed and step budget.  The study's folder is a cell-runner folder
 (``cells.py``): its manifest holds the YAML's content and the overrides,
 and ``cells.jsonl`` a row per finished (algorithm, seed, steps).  So:
 
-- stopped (Ctrl-C, a kill, a lost machine), the same command again skips the
+- stopped (Ctrl-C, a kill, a lost machine: a run loses at most the steps
+  since its last checkpoint), the same command again skips the
   finished runs and resumes each unfinished one from its checkpoint, which
   continues it bit for bit (``train --resume``);
 - run again with a larger ``--steps``, it continues every run from where it
@@ -20,8 +21,9 @@ A run is one process (one core): runs scale by running several at once
 (``--workers``), so a config that asks for environment workers
 (``train.env_workers``) or a separate environment process
 (``train.async_env``) is refused.  ``study.json`` and ``study.csv`` hold
-every run's row, ``study.png`` the evaluations' recovered fraction (or
-return) against environment steps, a line per run.
+the rows of the runs this invocation asked for, ``study.png`` their
+evaluations' recovered fraction (or return) against environment steps, a
+line per run; the YAML must not change while the study lasts (checked).
 """
 
 import csv
@@ -33,7 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ballbot_drake.cells import CellTask, run_resumable
-from ballbot_drake.training.checkpoints import CHECKPOINT
+from ballbot_drake.training.checkpoints import CHECKPOINT, read_checkpoint
 from ballbot_drake.training.config import TrainingConfig, load_training_config
 from ballbot_drake.training.errors import TrainingError
 
@@ -71,7 +73,7 @@ def run_name(algorithm: str, seed: int) -> str:
 def make_spec(config_path, overrides: dict, algorithms, seeds, steps: int) -> StudySpec:
     """A checked study: every run's configuration is built (and validated)
     before anything runs."""
-    config_path = Path(config_path)
+    config_path = Path(config_path).resolve()  # the workers (Ray actors too) read it
     if not config_path.is_file():
         raise TrainingError(f"--config: no such file: {config_path}")
     if not algorithms or not seeds:
@@ -89,12 +91,16 @@ def make_spec(config_path, overrides: dict, algorithms, seeds, steps: int) -> St
 def run_config(spec: StudySpec, algorithm: str, seed: int, steps: int) -> TrainingConfig:
     """One run's configuration: the YAML, the overrides, then its algorithm,
     seed and steps."""
-    config = load_training_config(Path(spec.config_path),
+    path = Path(spec.config_path)
+    if path.read_text() != spec.config_text:
+        raise TrainingError(f"{path} has changed since the study began: restore it, or start "
+                            "another study (--out)")
+    config = load_training_config(path,
                                   {**dict(spec.overrides), "algorithm": algorithm,
                                    "train.seed": seed, "train.total_steps": steps})
     t = config.train
-    if t.env_workers > 1 or t.async_env:
-        raise TrainingError("a study runs each run in one process: set train.env_workers 1 "
+    if t.env_workers > 0 or t.async_env:
+        raise TrainingError("a study runs each run in one process: set train.env_workers 0 "
                             "and train.async_env false (runs go in parallel by --workers)")
     return config
 
@@ -105,18 +111,19 @@ _SPEC: StudySpec | None = None
 _OUT: Path | None = None
 
 
-def _init(spec: StudySpec, out_dir: str, *, one_thread: bool) -> None:
+def _init(spec: StudySpec, out_dir: str, parent_pid: int, *, one_thread: bool) -> None:
     global _SPEC, _OUT
     _SPEC, _OUT = spec, Path(out_dir)
     if one_thread:  # a worker process (or a Ray actor)
         import torch
 
         torch.set_num_threads(1)
-        _interrupt_when_orphaned()
+        if os.getppid() == parent_pid or os.getppid() == 1:  # a pool worker, not a Ray actor
+            _interrupt_when_orphaned(parent_pid)
 
 
-def _interrupt_when_orphaned() -> None:
-    """Linux: a SIGINT to this worker when the process that started it ends,
+def _interrupt_when_orphaned(parent_pid: int) -> None:
+    """Linux: a SIGINT to this pool worker when the study's process ends,
     however it ends (a kill, a lost terminal).  The run then saves its
     checkpoint and stops, as on Ctrl-C, instead of training on for hours
     beside the next invocation of the study, which would resume the same
@@ -132,7 +139,7 @@ def _interrupt_when_orphaned() -> None:
     # Started in the background by a script, the worker inherits SIGINT
     # ignored; it is this worker's own signal now, so Python's handler.
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGINT) == 0 and os.getppid() == 1:
+    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGINT) == 0 and os.getppid() != parent_pid:
         os.kill(os.getpid(), signal.SIGINT)  # the parent was gone already
 
 
@@ -143,11 +150,25 @@ def _run(item: tuple) -> dict:
     run_dir = _OUT / run_name(algorithm, seed)
     config = run_config(_SPEC, algorithm, seed, steps)
     resume = (run_dir / CHECKPOINT).is_file()
-    result = train(config, run_dir, resume=resume, progress=False)
+    row = {"algorithm": algorithm, "seed": seed, "steps": steps, "run": run_dir.name,
+           "resumed": resume}
+    if resume:
+        counters = read_checkpoint(run_dir / CHECKPOINT)["counters"]
+        if counters["step"] >= steps:  # trained there already (its row was not recorded)
+            last = (read_progress(run_dir) or [{}])[-1]
+            return {**row, "trained_steps": int(counters["step"]),
+                    "episodes": int(counters["episodes_done"]),
+                    "wall_s": round(float(counters["wall_time"]), 1),
+                    "final_mean_return": last.get("eval_mean_return"),
+                    "final_recovered_fraction": last.get("eval_recovered_fraction"),
+                    **best_evaluation(run_dir)}
+    try:
+        result = train(config, run_dir, resume=resume, progress=False)
+    except TrainingError as err:
+        raise TrainingError(f"{run_dir.name}: {err}") from None
     final = result.final_eval
-    return {"algorithm": algorithm, "seed": seed, "steps": steps, "run": run_dir.name,
-            "trained_steps": result.steps, "episodes": result.episodes,
-            "wall_s": round(result.wall_time, 1), "resumed": resume,
+    return {**row, "trained_steps": result.steps, "episodes": result.episodes,
+            "wall_s": round(result.wall_time, 1),
             "final_mean_return": None if final is None else final.mean_return,
             "final_recovered_fraction": None if final is None else final.recovered_fraction,
             **best_evaluation(run_dir)}
@@ -197,7 +218,7 @@ def run_study(spec: StudySpec, out_dir, *, workers: int | None = None, backend: 
     and study.png, and returns the rows of the runs of ``spec``."""
     out_dir = Path(out_dir)
     runs = spec.runs()
-    task = CellTask(_init, (spec, str(out_dir.resolve())), _run, _key)
+    task = CellTask(_init, (spec, str(out_dir.resolve()), os.getpid()), _run, _key)
     result = run_resumable(out_dir, spec.manifest(), runs, task,
                            workers=min(workers or os.cpu_count() or 1, len(runs)),
                            backend=backend,
