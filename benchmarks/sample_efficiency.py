@@ -38,19 +38,15 @@ REFERENCES = ("lqr", "mpc", "library")
 
 
 def representatives(config) -> dict[float, int]:
-    """One direction of each orbit of ALPHAS, with the orbit's size."""
-    from ballbot_drake.symmetry import direction_orbit
+    """One direction of each orbit of ALPHAS, with the orbit's size
+    (``maps.orbit_representatives``, as the maps fold theirs)."""
+    from collections import Counter
+    from types import SimpleNamespace
 
-    reps, seen = {}, set()
-    for a in ALPHAS:
-        if a in seen:
-            continue
-        orbit = direction_orbit(a, config.robot.wheel_azimuths_deg)
-        if not all(any(abs(o - b) < 1e-6 for b in ALPHAS) for o in orbit):
-            raise SystemExit(f"the validation grid is not closed under the symmetry at {a}")
-        seen.update(b for b in ALPHAS for o in orbit if abs(o - b) < 1e-6)
-        reps[a] = len(orbit)
-    return reps
+    from ballbot_drake.maps import orbit_representatives
+
+    grid = SimpleNamespace(alphas=ALPHAS, alpha_step=15.0)  # the directions it reads
+    return dict(Counter(orbit_representatives(grid, config.robot.wheel_azimuths_deg).values()))
 
 
 def recovered(config, controller, policy, reps, workers, betas) -> int:
