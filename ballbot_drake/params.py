@@ -205,9 +205,12 @@ class ControllerParams:
     # sets it, so the shipped policy learned through the blend it acts with).
     # [ours: why, docs/results.md]
     residual_wedge_blend_deg: float = 5.0
-    # What the residual is added to: "lqr" (the paper's compound controller)
-    # or "library" (the library controller's command, controllers/library.py:
-    # a residual learned on top of the bound's tracked plans).
+    # What the residual is added to: "lqr" (the paper's compound controller),
+    # "lqr_free" (the LQR with the ball's position free: about the anchor
+    # nearest the ball, so it holds the ball where it is rather than pulling
+    # it back to the origin; controllers/lqr.py), or "library" (the library
+    # controller's command, controllers/library.py: a residual learned on top
+    # of the bound's tracked plans).
     residual_base: str = "lqr"
     # Viscous damping of the planar model [assumption: small, identified
     # from the 3-D plant's rolling resistance; see tests].
@@ -330,7 +333,7 @@ class Config:
 _APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
 _BALL_FLOOR = ("compliant_ball", "compliant_floor", "point")
 _BALL_MESHES = ("drake", "icosphere")
-_RESIDUAL_BASES = ("lqr", "library")
+_RESIDUAL_BASES = ("lqr", "lqr_free", "library")
 _SATURATIONS = ("per_motor", "common_scale")
 _MPC_SOLVERS = ("osqp", "clarabel", "scs")
 

@@ -17,8 +17,8 @@ strings only, so that ``torch.load(weights_only=True)`` reads it)::
                        policy was trained in (``symmetry``); absent
                        or None: the robot's own frame
     residual_base      str, optional: the controller the residual was
-                       trained on (``controller.residual_base``: "lqr" or
-                       "library"); absent: "lqr"
+                       trained on (``controller.residual_base``: "lqr",
+                       "lqr_free" or "library"); absent: "lqr"
 
 ``load_policy(path)`` checks all of it and returns a ``Policy``; every problem
 raises ``PolicyFileError`` (a ValueError) with one sentence.
@@ -91,7 +91,7 @@ class Policy:
 
 
 _FROM_ENV = object()
-RESIDUAL_BASES = ("lqr", "library")  # params.ControllerParams.residual_base
+RESIDUAL_BASES = ("lqr", "lqr_free", "library")  # params.ControllerParams.residual_base
 
 
 def save_policy(path, actor, env, metadata: dict | None = None,

@@ -282,7 +282,8 @@ class EpisodeRunner:
         h.controller.reset(h.controller_ports)
         if self.handles.push_system is not None and self.config.truth.push_along_alpha:
             self.handles.push_system.set_direction(alpha_deg)
-        if stop_on_fall and stop_when_settled and self._region is not None:
+        if (stop_on_fall and stop_when_settled and self._region is not None
+                and h.controller.settled_stop):
             self.simulator.set_monitor(self._monitor_settled)
         elif stop_on_fall:
             self.simulator.set_monitor(self._monitor)

@@ -3,13 +3,15 @@
     ballbot library build --out PATH   plan the library (the bound's trajectory
                                        optimisation, then the TVLQR along each plan)
     ballbot library info [PATH]        what a plan file holds (default: the shipped one)
+    ballbot library clone --out DIR    the library's recoveries cloned into a residual
+                                       policy (behaviour cloning; training/demonstrations.py)
 """
 
 import json
 import time
 from pathlib import Path
 
-from .common import add_config_option, config_from, number_arg
+from .common import UserError, add_config_option, config_from, number_arg
 
 
 def add_library_parser(subparsers) -> None:
@@ -49,6 +51,31 @@ def add_library_parser(subparsers) -> None:
                    help="the plan file (default: the shipped one)")
     add_config_option(i)
     i.set_defaults(func=run_library_info)
+    c = sub.add_parser(
+        "clone", help="clone the library's recoveries into a residual policy (minutes)",
+        description="Runs the library controller from --episodes random tilts in the gym "
+                    "environment and fits an actor to its command as a residual on the LQR "
+                    "with the ball's position free (controller.residual_base: lqr_free, "
+                    "which the --config must set: examples/residual_on_free_lqr.yaml). "
+                    "Writes DIR/policy.pt (a policy for --controller compound with that "
+                    "--config, or train.init_policy), policy.json, demonstrations.npz and "
+                    "clone.png (the fit's losses).")
+    c.add_argument("--out", type=Path, required=True, help="the folder to write")
+    c.add_argument("--episodes", type=int, default=200,
+                   help="recoveries demonstrated (default: %(default)s)")
+    c.add_argument("--beta-min", type=number_arg("beta min", True), default=6.0,
+                   help="the smallest initial tilt, degrees (default: %(default)s)")
+    c.add_argument("--beta-max", type=number_arg("beta max", True), default=18.0,
+                   help="the largest initial tilt, degrees (default: %(default)s)")
+    c.add_argument("--noise", type=number_arg("noise"), default=0.1,
+                   help="Gaussian noise added to the executed action (the label stays the "
+                        "library's), in action units (default: %(default)s)")
+    c.add_argument("--epochs", type=int, default=150,
+                   help="passes of the fit over the data (default: %(default)s)")
+    c.add_argument("--seed", type=int, default=0, help="tilts, noise and fit (default: 0)")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_config_option(c)
+    c.set_defaults(func=run_library_clone)
 
 
 def run_library_build(args) -> int:
@@ -73,4 +100,27 @@ def run_library_info(args) -> int:
     plans = [{"alpha_deg": p.alpha_deg, "beta_deg": p.beta_deg,
               "duration_s": round(p.duration, 3)} for p in lib.plans]
     print(json.dumps({"meta": lib.meta, "plans": plans}))
+    return 0
+
+
+def run_library_clone(args) -> int:
+    from ..training.demonstrations import clone_to_folder
+
+    if args.episodes < 2:
+        raise UserError(f"--episodes must be at least 2 (one held out), got {args.episodes}")
+    if args.epochs < 1:
+        raise UserError(f"--epochs must be at least 1, got {args.epochs}")
+    if not args.beta_min < args.beta_max <= 60:
+        raise UserError(f"need --beta-min < --beta-max <= 60, got {args.beta_min}, "
+                         f"{args.beta_max}")
+    config = config_from(args)
+    if config.controller.residual_base != "lqr_free":
+        raise UserError("the clone is a residual on the LQR with the ball's position free: "
+                        "give a --config with controller.residual_base: lqr_free (e.g. "
+                        "examples/residual_on_free_lqr.yaml)")
+    summary = clone_to_folder(config, args.out, args.episodes, (args.beta_min, args.beta_max),
+                              args.noise, args.epochs, args.seed,
+                              progress=not args.no_progress,
+                              config_path=None if args.config is None else str(args.config))
+    print(json.dumps(summary))
     return 0

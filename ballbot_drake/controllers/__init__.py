@@ -4,6 +4,7 @@
                    ``get``, ``make``, ``names``, ``label``
 - ``passive.py``   "passive": drives off
 - ``lqr.py``       "lqr": the balance LQR
+- ``lqr_free.py``  "lqr_free": the balance LQR with the ball's position free
 - ``compound.py``  "compound": the LQR plus the learned residual
 - ``mpc.py``       "mpc": the constrained MPC
 - ``tracker.py``   "tracker": a planned motion (the bound's) with LQR tracking
@@ -17,7 +18,7 @@ importing it registers it (the built-in ones are imported here).
 
 # The built-in controllers, registered on import in the order the commands list them.
 # isort: off
-from . import passive, lqr, compound, mpc  # noqa: F401
+from . import passive, lqr, lqr_free, compound, mpc  # noqa: F401
 from . import tracker, plan_torques, library, external  # noqa: F401
 # isort: on
 from .base import (

@@ -69,7 +69,9 @@ class Controller:
     ``label`` (plots), ``summary`` (``--help``), ``takes_policy`` (whether
     ``policy=`` is an option), ``needs_policy`` (episodes need a policy),
     ``cli`` (offered as a ``--controller`` choice; False for controllers
-    built from data a command does not take, such as the bound's tracker).
+    built from data a command does not take, such as the bound's tracker),
+    ``settled_stop`` (a map's recovered episode may end in the LQR's certified
+    region, ``settled.py``: False for a controller that is not the LQR there).
     """
 
     name: ClassVar[str] = ""
@@ -78,6 +80,7 @@ class Controller:
     takes_policy: ClassVar[bool] = False
     needs_policy: ClassVar[bool] = False
     cli: ClassVar[bool] = True
+    settled_stop: ClassVar[bool] = True
 
     def add_to(self, builder, config, sensed: Sensed) -> ControllerPorts:
         raise NotImplementedError

@@ -1,7 +1,10 @@
 """"compound": the LQR plus a learned residual on the virtual-wheel target
 speeds, sagittal and coronal (the paper's compound controller); with
 ``controller.residual_base: library`` the residual is added to the library
-controller's command instead (``library.py``).
+controller's command instead (``library.py``), with ``lqr_free`` to the LQR
+with the ball's position free (``lqr.position_free_gain``: it holds the ball
+where it is; the base of the library's demonstrations,
+``training/demonstrations.py``).
 
 The residual comes from ``policy`` (a policy file or a loaded
 ``policy.Policy``, run by ``policy.PolicySystem``) or, without one, from the
@@ -42,7 +45,8 @@ class Compound(Controller):
             base_ports = Library().add_to(builder, config, sensed)
             base, base_systems = base_ports.virtual_target, base_ports.systems
         else:
-            base = add_lqr(builder, config, sensed)
+            base = add_lqr(builder, config, sensed,
+                           position_free=config.controller.residual_base == "lqr_free")
         adder = builder.AddNamedSystem("adder", Adder(2, 3))
         builder.Connect(base, adder.get_input_port(0))
         lift = builder.AddNamedSystem(

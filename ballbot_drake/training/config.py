@@ -198,6 +198,11 @@ class TrainConfig:
     # candidates for selection on a validation grid besides best_policy.pt
     # and policy.pt (about 26 kB each for the paper's networks).
     keep_evaluated_actors: bool = False
+    # A fresh run's actor (and its target) from this policy file instead of
+    # the random initialisation: e.g. a clone of the library controller's
+    # recoveries (``ballbot library clone``); the critic starts fresh.  The
+    # file's network, frame and residual base must be the run's.  "" : none.
+    init_policy: str = ""
     seed: int = 0
     torch_threads: int = 1  # torch.set_num_threads; 0 leaves torch's default
     # Step the training env in its own process, which also acts (with a NumPy

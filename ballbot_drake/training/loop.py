@@ -80,7 +80,7 @@ from ballbot_drake.training.envs import training_envs
 from ballbot_drake.training.errors import TrainingError
 from ballbot_drake.training.evaluation import EvalResult, eval_episodes
 from ballbot_drake.training.logs import RunLogs
-from ballbot_drake.training.policy_io import PolicyWriter
+from ballbot_drake.training.policy_io import PolicyWriter, start_from_policy
 from ballbot_drake.training.replay import ReplayBuffer
 from ballbot_drake.training.run import Run
 
@@ -150,6 +150,13 @@ def train(config: TrainingConfig, run_dir, *, resume: bool = False, force: bool 
             curriculum.load_state_dict(saved.get("curriculum"))
     else:
         state = RunState()
+        if t.init_policy:
+            try:
+                start_from_policy(algorithm, t.init_policy, config)
+            except TrainingError:
+                env.close()
+                eval_env.close()
+                raise
         if force:
             clear_run_dir(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)

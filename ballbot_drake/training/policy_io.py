@@ -54,3 +54,37 @@ class PolicyWriter:
         atomic_write_bytes(self.run_dir / f"{stem}.json",
                            (json.dumps(meta, indent=2, allow_nan=True) + "\n").encode())
         return path
+
+
+def start_from_policy(algorithm, path, config: TrainingConfig) -> None:
+    """``train.init_policy``: a fresh run's actor and its target from the policy
+    file at ``path``; TrainingError (one line) where the file or its network,
+    frame or residual base does not fit the run."""
+    from ballbot_drake.networks import Actor
+    from ballbot_drake.policy_file import PolicyFileError, load_policy
+    from ballbot_drake.training.errors import TrainingError
+
+    try:
+        policy = load_policy(path)
+    except PolicyFileError as err:
+        raise TrainingError(f"train.init_policy: {err}") from None
+    actor = getattr(algorithm, "actor", None)
+    target = getattr(algorithm, "actor_target", None)
+    if not isinstance(actor, Actor) or target is None:
+        raise TrainingError(f"train.init_policy needs an algorithm with a deterministic actor "
+                            f"and its target (ddpg, td3), not {config.algorithm}")
+    have = (policy.obs_dim, policy.act_dim, tuple(policy.actor.hidden_sizes),
+            policy.actor.layer_norm, policy.actor.obs_clip)
+    want = (actor.obs_dim, actor.act_dim, tuple(actor.hidden_sizes), actor.layer_norm,
+            actor.obs_clip)
+    if have != want:
+        raise TrainingError(f"train.init_policy: {path} holds an actor (obs, act, hidden, "
+                            f"layer norm, obs clip) {have}; this run's is {want}")
+    for name, mine in (("residual_base", policy_residual_base(config)),
+                       ("residual_wedge_deg", policy_wedge_deg(config))):
+        if config.env_id.startswith("Ballbot") and getattr(policy, name) != mine:
+            raise TrainingError(f"train.init_policy: {path} has {name} "
+                                f"{getattr(policy, name)!r}, this run's env {mine!r}")
+    actor.load_state_dict(policy.actor.state_dict())
+    target.load_state_dict(policy.actor.state_dict())
+    algorithm.actor_version += 1

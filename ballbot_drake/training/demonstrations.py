@@ -1,0 +1,238 @@
+"""Demonstrations: the library controller's recoveries as a residual on the
+LQR, cloned into an actor (behaviour cloning), the start of a training run.
+
+The compound controller is the LQR plus a residual on the virtual wheel's
+target speeds (``controllers/compound.py``); the library controller
+(``controllers/library.py``) tracks the bound's plans.  Its recoveries are a
+residual too: in a plan, the library's command minus the LQR's (about the
+origin, as the compound's LQR); in the library's LQR mode, zero (the
+compound's own LQR then acts).  ``collect`` runs the library in the gym
+environment (``BallbotRecovery-v0``, the compound with the residual as the
+action), stepping the library's ``LibraryController.step`` (a pure function
+of the time, the planar state and its memory) at every env step, and
+records the env's observation with that residual as the action, in the
+env's frame (the canonical wedge where there is one) and units
+(``policy.residual_scale``), clipped to [-1, 1].  The env executes the
+label plus Gaussian noise of ``noise_sigma`` (DART, Laskey et al. 2017: the
+states beside the library's own, labelled by it), so the clone sees where
+its own errors lead.
+
+Differences from the library, which the clone inherits: its command is held
+for the residual's period (20 ms) on top of the LQR at the balance period
+(10 ms), and the actor does not see the ball's position (the LQR's part of
+the label depends on it; along a recovery from rest at the origin it is a
+function of the rest of the state, nearly).
+
+``clone`` fits an ``Actor`` to the pairs by least squares (Adam, minibatches),
+and ``ballbot library clone`` writes it as a policy file, with the data and
+the fit's losses; ``ballbot train --set train.init_policy=PATH`` trains on
+from it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import Config
+
+
+@dataclass
+class Demonstrations:
+    """Observations (normalised, N x 7), actions (N x 2, in [-1, 1]), and per
+    episode its start and outcome."""
+
+    obs: np.ndarray
+    actions: np.ndarray
+    starts: list[tuple[float, float]]
+    recovered: list[bool]
+
+    def save(self, path) -> None:
+        np.savez_compressed(path, obs=self.obs, actions=self.actions,
+                            starts=np.array(self.starts, float).reshape(-1, 2),
+                            recovered=np.array(self.recovered, bool))
+
+
+def demonstration_starts(n: int, beta_range_deg=(6.0, 18.0), seed: int = 0):
+    """n tilts: alpha uniform on the circle, beta uniform in the range."""
+    rng = np.random.default_rng(seed)
+    return [(float(rng.uniform(0.0, 360.0)), float(rng.uniform(*beta_range_deg)))
+            for _ in range(n)]
+
+
+class LibraryTeacher:
+    """The library controller's choice and command as a function of the
+    planar state alone, the ball's position free (``LibraryPolicy``): the LQR
+    about the nearest anchor while its cost-to-go is below the library's exit
+    level, else the plan image and time of least cost-to-go (``choose``) and
+    its TVLQR command there, chosen afresh at every call.  ``residual`` is
+    that command minus the position-free LQR's (``lqr.position_free_gain``),
+    zero in the LQR's region: a function of what the actor observes (the
+    tilt, its rate and the ball's speed), for a compound on
+    ``controller.residual_base: lqr_free``."""
+
+    def __init__(self, config: Config, plans: str | None = None):
+        from ..controllers.library import LibraryPolicy, load_library
+
+        self.policy = LibraryPolicy(config, load_library(plans, config))
+
+    def command(self, x8) -> np.ndarray:
+        pol = self.policy
+        x8 = np.asarray(x8, float)
+        if pol.lqr_free_value(x8) <= pol.lqr_exit_level:
+            return np.array(pol.lqr_command(x8, pol.lqr_anchor(x8)))
+        c = pol.choose(x8)
+        t = pol.plans[pol._image_plan[c.image]].grid[c.point]
+        return np.array(pol.command(c.image, t, x8, c.offset, c.perp_offset))
+
+    def residual(self, x8) -> np.ndarray:
+        """rad/s (sagittal, coronal), on top of the position-free LQR."""
+        pol = self.policy
+        x8 = np.asarray(x8, float)
+        return self.command(x8) - np.array(pol.lqr_command(x8, pol.lqr_anchor(x8)))
+
+
+def collect(config: Config, starts, noise_sigma: float = 0.1, seed: int = 0,
+            plans: str | None = None, progress: bool = True) -> Demonstrations:
+    """The library's residual along its recoveries from ``starts`` (see the
+    module doc), in ``BallbotRecovery-v0`` built on ``config``."""
+    from ..gym_env import BallbotRecoveryEnv
+
+    if config.controller.residual_base != "lqr_free":
+        raise ValueError("demonstrations are a residual on the position-free LQR: "
+                         "give a config with controller.residual_base: lqr_free "
+                         f"(this one has {config.controller.residual_base!r})")
+    env = BallbotRecoveryEnv(config)
+    teacher = LibraryTeacher(config, plans)
+    port = env.simulator.get_system().GetOutputPort("planar_state")
+    rng = np.random.default_rng(seed)
+    scale = env._scale
+    obs_rows, act_rows, recovered = [], [], []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(starts), desc="demonstrations", unit="episode")
+    for alpha, beta in starts:
+        obs, info = env.reset(options={"alpha_deg": alpha, "beta_deg": beta})
+        done = False
+        while not done:
+            residual = teacher.residual(port.Eval(env.simulator.get_context()))
+            # the env's action a moves back to the robot's frame as G^T a
+            label = np.clip(env._G @ residual / scale, -1.0, 1.0)
+            obs_rows.append(obs)
+            act_rows.append(label)
+            act = np.clip(label + noise_sigma * rng.standard_normal(2), -1.0, 1.0)
+            obs, _, terminated, truncated, info = env.step(act)
+            done = terminated or truncated
+        recovered.append(bool(info["recovered"]) and not info.get("fell"))
+        if bar is not None:
+            bar.update()
+            bar.set_postfix(recovered=f"{sum(recovered)}/{len(recovered)}")
+    if bar is not None:
+        bar.close()
+    env.close()
+    return Demonstrations(np.array(obs_rows, np.float32), np.array(act_rows, np.float32),
+                          [tuple(s) for s in starts], recovered)
+
+
+def clone(demos: Demonstrations, hidden_sizes=(64, 64), layer_norm: bool = True,
+          obs_clip: float | None = 5.0, epochs: int = 200, batch_size: int = 256,
+          lr: float = 1e-3, seed: int = 0, validation: float = 0.1):
+    """An ``Actor`` fitted to the demonstrations by least squares; returns it
+    with the losses per epoch (train, validation: the last ``validation``
+    share of the samples, which are the last episodes', held out)."""
+    import torch
+
+    from ..networks import Actor
+
+    torch.manual_seed(seed)
+    obs = torch.as_tensor(demos.obs, dtype=torch.float32)
+    act = torch.as_tensor(demos.actions, dtype=torch.float32)
+    n_val = int(math.floor(len(obs) * validation))
+    train_obs, train_act = obs[: len(obs) - n_val], act[: len(obs) - n_val]
+    val_obs, val_act = obs[len(obs) - n_val:], act[len(obs) - n_val:]
+    actor = Actor(obs.shape[1], act.shape[1], tuple(hidden_sizes), layer_norm, obs_clip)
+    optimiser = torch.optim.Adam(actor.parameters(), lr=lr)
+    generator = torch.Generator().manual_seed(seed)
+    losses = []
+    for _ in range(epochs):
+        order = torch.randperm(len(train_obs), generator=generator)
+        total = 0.0
+        for i in range(0, len(order), batch_size):
+            idx = order[i:i + batch_size]
+            loss = torch.mean((actor(train_obs[idx]) - train_act[idx]) ** 2)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            total += float(loss.detach()) * len(idx)
+        with torch.no_grad():
+            val = float(torch.mean((actor(val_obs) - val_act) ** 2)) if n_val else math.nan
+        losses.append((total / max(len(train_obs), 1), val))
+    return actor, losses
+
+
+def clone_to_folder(config: Config, out, episodes: int, beta_range_deg, noise_sigma: float,
+                    epochs: int, seed: int, progress: bool = True,
+                    config_path: str | None = None) -> dict:
+    """``ballbot library clone``: demonstrations, the fit, and in ``out``
+    policy.pt / policy.json (the clone), demonstrations.npz and clone.png;
+    returns the summary that policy.json also holds."""
+    import json
+    import time
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    import gymnasium as gym
+
+    from ..gym_env import ENV_ID
+    from ..policy_file import atomic_write_bytes, save_policy
+    from .policy_io import git_commit
+
+    out = Path(out)
+    start = time.perf_counter()
+    demos = collect(config, demonstration_starts(episodes, beta_range_deg, seed), noise_sigma,
+                    seed, progress=progress)
+    collected = time.perf_counter() - start
+    actor, losses = clone(demos, epochs=epochs, seed=seed)
+    out.mkdir(parents=True, exist_ok=True)
+    demos.save(out / "demonstrations.npz")
+    summary = {
+        "source": "ballbot library clone", "config": config_path,
+        "episodes": episodes, "beta_range_deg": list(beta_range_deg),
+        "noise_sigma": noise_sigma, "epochs": epochs, "seed": seed,
+        "samples": int(len(demos.obs)),
+        "demonstrations_recovered": int(sum(demos.recovered)),
+        "clipped_share": float(np.mean(np.abs(demos.actions) >= 1.0)),
+        "train_mse": losses[-1][0], "validation_mse": losses[-1][1],
+        "collect_s": round(collected, 1),
+        "fit_s": round(time.perf_counter() - start - collected, 1),
+        "git_commit": git_commit(),
+    }
+    holder = SimpleNamespace(action_space=gym.spaces.Box(-1.0, 1.0, shape=(2,)),
+                             spec=SimpleNamespace(id=ENV_ID), config=config)
+    save_policy(out / "policy.pt", actor, holder, summary)
+    atomic_write_bytes(out / "policy.json", (json.dumps(summary, indent=2) + "\n").encode())
+    _plot_losses(losses, out / "clone.png")
+    return summary
+
+
+def _plot_losses(losses, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    epochs = np.arange(1, len(losses) + 1)
+    ax.semilogy(epochs, [a for a, _ in losses], label="fit")
+    ax.semilogy(epochs, [b for _, b in losses], label="held out")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("mean squared error (action units)")
+    ax.set_title("the library's residual, cloned")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
