@@ -13,14 +13,15 @@ is mapped as the compound controller on the limit's validation grid: alpha
 The grid's directions form four orbits of six under the robot's symmetry, so
 one direction of each is run (36 cells) and counts for its orbit, as
 ``--symmetry`` maps do (refused for a controller that is not symmetric).
-The LQR, the MPC and the library controller are mapped on the same grid and
-drawn as lines, with the bound: the cells at or below it, the bound at a
-direction between two of the report grid's taken as the lower of theirs
-(``docs/figures/bound_refined.json``; an estimate: the bound was not solved
-there).  Results are kept in STUDY/sample_efficiency.json, so a second call
-maps only the new actors.  The maps run on the default configuration (or
-``--config``'s): actors trained on another env config (another wedge, or
-``controller.residual_base: library``) need that config given.
+The LQR, the position-free LQR (lqr_free), the MPC and the library controller
+are mapped on the same grid and drawn as lines, with the bound: the cells at
+or below it, the bound at a direction between two of the report grid's taken
+as the lower of theirs (``docs/figures/bound_refined.json``; an estimate: the
+bound was not solved there). Results are kept in STUDY/sample_efficiency.json,
+so a second call maps only the new actors. The maps run on the default
+configuration (or ``--config``'s), each actor on the residual base its policy
+file records (``controller.residual_base``); actors trained on another env
+config in other ways need that config given.
 """
 
 import argparse
@@ -34,7 +35,7 @@ ALPHAS = [7.5 + 15.0 * k for k in range(24)]
 BETAS = [10.5 + k for k in range(9)]
 BOUND_ROWS = ROOT / "docs" / "figures" / "bound_refined.json"
 CACHE = "sample_efficiency.json"
-REFERENCES = ("lqr", "mpc", "library")
+REFERENCES = ("lqr", "lqr_free", "mpc", "library")
 
 
 def representatives(config) -> dict[float, int]:
@@ -63,6 +64,21 @@ def recovered(config, controller, policy, reps, workers, betas) -> int:
               [(a, b, 5.0) for a in reps for b in betas], rows.append,
               workers=min(workers, len(reps) * len(betas)))
     return sum(reps[r["alpha_deg"]] for r in rows if r["outcome"] == "recovered")
+
+
+def on_its_base(config, policy_path):
+    """``config`` with the residual base the policy file records (a run on
+    ``controller.residual_base: lqr_free`` is mapped on that base)."""
+    import copy
+
+    from ballbot_drake.policy_file import load_policy
+
+    base = load_policy(policy_path).residual_base
+    if base == config.controller.residual_base:
+        return config
+    config = copy.deepcopy(config)
+    config.controller.residual_base = base
+    return config
 
 
 def bound_cells(betas) -> int:
@@ -109,11 +125,12 @@ def main() -> int:
     reps = representatives(config)
     betas = sorted(args.betas)
     grid_key = ",".join(f"{b:g}" for b in betas)
+    config_key = "default" if args.config is None else Path(args.config).name
     cache_path = args.studies[0] / CACHE
     cache = json.loads(cache_path.read_text()) if cache_path.is_file() else {}
 
     def remember(key, compute):
-        key = f"{grid_key}|{key}"
+        key = f"{grid_key}|{config_key}|{key}"
         if key not in cache:
             cache[key] = compute()
             cache_path.write_text(json.dumps(cache, indent=1) + "\n")
@@ -130,7 +147,8 @@ def main() -> int:
             points = []
             for step, path in actors(run_dir, args.every):
                 key = f"actor:{run_dir.name}:{step}:{sha(path)}"
-                n = remember(key, lambda path=path: recovered(config, "compound", path, reps,
+                n = remember(key, lambda path=path: recovered(on_its_base(config, path),
+                                                              "compound", path, reps,
                                                               args.workers, betas))
                 points.append((step, n))
                 print(f"{run_dir.name} step {step}: {n} of {len(ALPHAS) * len(betas)}",
@@ -148,7 +166,8 @@ def main() -> int:
     for name, points in curves.items():
         if points:
             ax.plot(*zip(*points), marker=".", label=name)
-    styles = {"lqr": ":", "mpc": "-.", "library": "--", "bound (estimate)": "-"}
+    styles = {"lqr": ":", "lqr_free": (0, (5, 1, 1, 1)), "mpc": "-.", "library": "--",
+              "bound (estimate)": "-"}
     for name, n in lines.items():
         ax.axhline(n, color="grey" if name != "bound (estimate)" else "black",
                    ls=styles[name], lw=1.2, label=name)

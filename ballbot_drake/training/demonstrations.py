@@ -146,9 +146,21 @@ def clone(demos: Demonstrations, hidden_sizes=(64, 64), layer_norm: bool = True,
     share of the samples, which are the last episodes', held out)."""
     import torch
 
+    torch.manual_seed(seed)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # a small network: threads only contend (as train.torch_threads)
+    try:
+        return _fit(demos, hidden_sizes, layer_norm, obs_clip, epochs, batch_size, lr, seed,
+                    validation)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _fit(demos, hidden_sizes, layer_norm, obs_clip, epochs, batch_size, lr, seed, validation):
+    import torch
+
     from ..networks import Actor
 
-    torch.manual_seed(seed)
     obs = torch.as_tensor(demos.obs, dtype=torch.float32)
     act = torch.as_tensor(demos.actions, dtype=torch.float32)
     n_val = int(math.floor(len(obs) * validation))
