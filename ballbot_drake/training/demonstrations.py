@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -50,9 +51,16 @@ class Demonstrations:
     recovered: list[bool]
 
     def save(self, path) -> None:
-        np.savez_compressed(path, obs=self.obs, actions=self.actions,
+        """An .npz file, written atomically."""
+        import io
+
+        from ..policy_file import atomic_write_bytes
+
+        data = io.BytesIO()
+        np.savez_compressed(data, obs=self.obs, actions=self.actions,
                             starts=np.array(self.starts, float).reshape(-1, 2),
                             recovered=np.array(self.recovered, bool))
+        atomic_write_bytes(Path(path), data.getvalue())
 
 
 def demonstration_starts(n: int, beta_range_deg=(6.0, 18.0), seed: int = 0):
@@ -194,7 +202,6 @@ def clone_to_folder(config: Config, out, episodes: int, beta_range_deg, noise_si
     returns the summary that policy.json also holds."""
     import json
     import time
-    from pathlib import Path
     from types import SimpleNamespace
 
     import gymnasium as gym
@@ -208,9 +215,9 @@ def clone_to_folder(config: Config, out, episodes: int, beta_range_deg, noise_si
     demos = collect(config, demonstration_starts(episodes, beta_range_deg, seed), noise_sigma,
                     seed, progress=progress)
     collected = time.perf_counter() - start
-    actor, losses = clone(demos, epochs=epochs, seed=seed)
     out.mkdir(parents=True, exist_ok=True)
-    demos.save(out / "demonstrations.npz")
+    demos.save(out / "demonstrations.npz")  # before the fit: minutes of episodes kept
+    actor, losses = clone(demos, epochs=epochs, seed=seed)
     summary = {
         "source": "ballbot library clone", "config": config_path,
         "episodes": episodes, "beta_range_deg": list(beta_range_deg),
