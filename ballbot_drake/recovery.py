@@ -283,7 +283,7 @@ class EpisodeRunner:
         if self.handles.push_system is not None and self.config.truth.push_along_alpha:
             self.handles.push_system.set_direction(alpha_deg)
         if (stop_on_fall and stop_when_settled and self._region is not None
-                and h.controller.settled_stop):
+                and h.controller.settled_stop(self.config)):
             self.simulator.set_monitor(self._monitor_settled)
         elif stop_on_fall:
             self.simulator.set_monitor(self._monitor)

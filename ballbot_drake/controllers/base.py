@@ -70,8 +70,7 @@ class Controller:
     ``policy=`` is an option), ``needs_policy`` (episodes need a policy),
     ``cli`` (offered as a ``--controller`` choice; False for controllers
     built from data a command does not take, such as the bound's tracker),
-    ``settled_stop`` (a map's recovered episode may end in the LQR's certified
-    region, ``settled.py``: False for a controller that is not the LQR there).
+    and ``settled_stop(config)`` below.
     """
 
     name: ClassVar[str] = ""
@@ -80,7 +79,6 @@ class Controller:
     takes_policy: ClassVar[bool] = False
     needs_policy: ClassVar[bool] = False
     cli: ClassVar[bool] = True
-    settled_stop: ClassVar[bool] = True
 
     def add_to(self, builder, config, sensed: Sensed) -> ControllerPorts:
         raise NotImplementedError
@@ -96,6 +94,12 @@ class Controller:
     def connect(self, builder, handles) -> None:
         """Called once the robot and the controller are in ``builder``
         (``diagram.BallbotHandles``): for systems wired from outside."""
+
+    def settled_stop(self, config) -> bool:
+        """Whether a map's recovered episode may end once the state is in the
+        LQR's certified region (``settled.py``): True where this controller is
+        the LQR about the origin there."""
+        return True
 
     def reset(self, ports: ControllerPorts) -> None:
         """Called before every episode: clear what the controller keeps

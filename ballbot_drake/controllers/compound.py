@@ -37,6 +37,11 @@ class Compound(Controller):
     needs_policy = True
     policy: object = None
 
+    def settled_stop(self, config) -> bool:
+        # near upright the residual fades out and the base acts: the certified
+        # region is the LQR's about the origin, not the position-free LQR's
+        return config.controller.residual_base != "lqr_free"
+
     def add_to(self, builder, config, sensed) -> ControllerPorts:
         base_systems = {}
         if config.controller.residual_base == "library":

@@ -29,7 +29,9 @@ class LqrFree(Controller):
     name = "lqr_free"
     label = "LQR, ball position free"
     summary = "the balance LQR about the anchor nearest the ball (holds it where it is)"
-    settled_stop = False
+
+    def settled_stop(self, config) -> bool:
+        return False  # the certified region is the LQR's about the origin
 
     def add_to(self, builder, config, sensed) -> ControllerPorts:
         return ControllerPorts(virtual_target=add_lqr(builder, config, sensed,
