@@ -310,11 +310,12 @@ def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
     # where the env process drops the act sent ahead) bit for bit; then the
     # initial actor (the critic burns in for 10 updates, 20 steps), which acts
     # in the env process in NumPy, so to float32 rounding.
-    # Only the updates lag one transition behind.
+    # Only the updates lag one transition behind.  (The async run of 102
+    # steps above stands for one of 60: its first 60 transitions are those of
+    # a shorter run, which ends, checkpoints and evaluates after them.)
     train(ballbot_config(60), tmp_path / "s", progress=False)
-    train(cfg(60), tmp_path / "p", progress=False)
     s = read_checkpoint(tmp_path / "s" / CHECKPOINT)["buffer"]
-    p = read_checkpoint(tmp_path / "p" / CHECKPOINT)["buffer"]
+    p = read_checkpoint(tmp_path / "b" / CHECKPOINT)["buffer"]
     for key in ("obs", "actions", "rewards", "next_obs"):
         assert torch.equal(s[key][:50], p[key][:50]), key
         torch.testing.assert_close(p[key][50:60], s[key][50:60], rtol=0, atol=1e-5)
