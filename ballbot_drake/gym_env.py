@@ -271,6 +271,19 @@ class BallbotRecoveryEnv(DrakeGymEnv):
             reward += m.success_reward
         return reward
 
+    def planar_state(self) -> np.ndarray:
+        """The estimator's planar state now (8: sagittal then coronal
+        [theta, phi, theta', phi']), what the controllers act on."""
+        return self.simulator.get_system().GetOutputPort("planar_state").Eval(
+            self.simulator.get_context())
+
+    def action_for_residual(self, residual) -> np.ndarray:
+        """The action that gives ``residual`` (rad/s on the sagittal and
+        coronal virtual-wheel targets, the robot's frame) at the next step:
+        moved into the current observation's frame and divided by the action's
+        amplitude, unclipped (``step`` clips to [-1, 1])."""
+        return self._G @ np.asarray(residual, dtype=float) / self._scale
+
     def _info(self, solver_error: bool) -> dict:
         q = self._plant_positions()
         cos_beta = cos_tilt(q[self._index.body_q:self._index.body_q + 4])

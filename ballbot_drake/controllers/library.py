@@ -374,6 +374,10 @@ class LibraryPolicy:
         return (-self.K_lqr @ (x8[0:4] - anchor[0] * V),
                 -self.K_lqr @ (x8[4:8] - anchor[1] * V))
 
+    def point_time(self, image: int, point: int) -> float:
+        """The plan time of a grid point of an image's plan."""
+        return float(self.plans[self._image_plan[image]].grid[point])
+
     def point_at(self, image: int, t: float) -> int:
         p = self.plans[self._image_plan[image]]
         return min(int(round(t / GRID_DT)), len(p.grid) - 1)

@@ -92,8 +92,8 @@ class LibraryTeacher:
         if pol.lqr_free_value(x8) <= pol.lqr_exit_level:
             return np.array(pol.lqr_command(x8, pol.lqr_anchor(x8)))
         c = pol.choose(x8)
-        t = pol.plans[pol._image_plan[c.image]].grid[c.point]
-        return np.array(pol.command(c.image, t, x8, c.offset, c.perp_offset))
+        return np.array(pol.command(c.image, pol.point_time(c.image, c.point), x8, c.offset,
+                                    c.perp_offset))
 
     def residual(self, x8) -> np.ndarray:
         """rad/s (sagittal, coronal), on top of the position-free LQR."""
@@ -114,9 +114,7 @@ def collect(config: Config, starts, noise_sigma: float = 0.1, seed: int = 0,
                          f"(this one has {config.controller.residual_base!r})")
     env = BallbotRecoveryEnv(config)
     teacher = LibraryTeacher(config, plans)
-    port = env.simulator.get_system().GetOutputPort("planar_state")
     rng = np.random.default_rng(seed)
-    scale = env._scale
     obs_rows, act_rows, recovered = [], [], []
     bar = None
     if progress:
@@ -127,9 +125,8 @@ def collect(config: Config, starts, noise_sigma: float = 0.1, seed: int = 0,
         obs, info = env.reset(options={"alpha_deg": alpha, "beta_deg": beta})
         done = False
         while not done:
-            residual = teacher.residual(port.Eval(env.simulator.get_context()))
-            # the env's action a moves back to the robot's frame as G^T a
-            label = np.clip(env._G @ residual / scale, -1.0, 1.0)
+            residual = teacher.residual(env.planar_state())
+            label = np.clip(env.action_for_residual(residual), -1.0, 1.0)
             obs_rows.append(obs)
             act_rows.append(label)
             act = np.clip(label + noise_sigma * rng.standard_normal(2), -1.0, 1.0)
