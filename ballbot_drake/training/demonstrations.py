@@ -1,32 +1,33 @@
-"""Demonstrations: the library controller's recoveries as a residual on the
-LQR, cloned into an actor (behaviour cloning), the start of a training run.
+"""Demonstrations: the library controller's recoveries cloned into a
+residual actor (behaviour cloning), a policy of its own and the start of a
+training run.
 
-The compound controller is the LQR plus a residual on the virtual wheel's
-target speeds (``controllers/compound.py``); the library controller
-(``controllers/library.py``) tracks the bound's plans.  Its recoveries are a
-residual too: in a plan, the library's command minus the LQR's (about the
-origin, as the compound's LQR); in the library's LQR mode, zero (the
-compound's own LQR then acts).  ``collect`` runs the library in the gym
-environment (``BallbotRecovery-v0``, the compound with the residual as the
-action), stepping the library's ``LibraryController.step`` (a pure function
-of the time, the planar state and its memory) at every env step, and
-records the env's observation with that residual as the action, in the
-env's frame (the canonical wedge where there is one) and units
-(``policy.residual_scale``), clipped to [-1, 1].  The env executes the
-label plus Gaussian noise of ``noise_sigma`` (DART, Laskey et al. 2017: the
-states beside the library's own, labelled by it), so the clone sees where
-its own errors lead.
+The residual is on the LQR with the ball's position free
+(``controller.residual_base: lqr_free``, ``controllers/lqr_free.py``), not
+on the LQR about the origin: the library's recoveries run the ball up to a
+metre and hold it there, which a residual on an LQR pulling the ball home
+cannot undo without seeing the ball's position, which the actor does not
+(docs/training.md, "Demonstrations", has the measurement).
 
-Differences from the library, which the clone inherits: its command is held
-for the residual's period (20 ms) on top of the LQR at the balance period
-(10 ms), and the actor does not see the ball's position (the LQR's part of
-the label depends on it; along a recovery from rest at the origin it is a
-function of the rest of the state, nearly).
-
-``clone`` fits an ``Actor`` to the pairs by least squares (Adam, minibatches),
-and ``ballbot library clone`` writes it as a policy file, with the data and
-the fit's losses; ``ballbot train --set train.init_policy=PATH`` trains on
-from it.
+- ``LibraryTeacher``: the library's choice and command as a function of the
+  planar state with the ball's position free (``LibraryPolicy``: the LQR
+  about the nearest anchor inside its exit level, else the plan image and
+  time of least cost-to-go and the TVLQR's command there, chosen afresh at
+  every call), minus the position-free LQR's command.  Zero where the
+  library would be in its LQR mode, and a function of what the actor
+  observes (tilt, tilt rate, the ball's speed).
+- ``collect`` runs ``BallbotRecovery-v0`` on such a config from given tilts
+  and records at each env step the observation and the teacher's residual
+  as the action (the env's frame and units, ``action_for_residual``,
+  clipped to [-1, 1]); the env executes the label plus Gaussian noise of
+  ``noise_sigma`` (DART, Laskey et al. 2017: states beside the teacher's
+  path, labelled by it).  What the clone inherits from the env: the
+  residual is held for 20 ms on top of the base at the balance period.
+- ``clone`` fits an ``Actor`` to the pairs by least squares (Adam,
+  minibatches, one thread); ``clone_to_folder`` (``ballbot library clone``)
+  writes the data, the clone as a policy file and the fit's losses.
+  ``train.init_policy`` starts a run from it
+  (``training/configs/map_task_free.yaml``).
 """
 
 from __future__ import annotations
