@@ -162,22 +162,25 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 4.8))
+    fig, ax = plt.subplots(figsize=(10, 5))
     for name, points in curves.items():
-        if points:
+        if len(points) == 1:  # one policy, not a run: a marker
+            ax.plot(*zip(*points), marker="*", ms=12, ls="none", label=name)
+        elif points:
             ax.plot(*zip(*points), marker=".", label=name)
-    styles = {"lqr": ":", "lqr_free": (0, (5, 1, 1, 1)), "mpc": "-.", "library": "--",
-              "bound (estimate)": "-"}
+    styles = {"lqr": ("tab:gray", ":"), "lqr_free": ("tab:olive", "-."),
+              "mpc": ("tab:brown", (0, (3, 1, 1, 1))), "library": ("tab:cyan", "--"),
+              "bound (estimate)": ("black", "-")}
     for name, n in lines.items():
-        ax.axhline(n, color="grey" if name != "bound (estimate)" else "black",
-                   ls=styles[name], lw=1.2, label=name)
+        color, ls = styles[name]
+        ax.axhline(n, color=color, ls=ls, lw=1.3, label=f"{name} ({n})")
     ax.set_ylim(0, len(ALPHAS) * len(betas) * 1.02)
-    ax.set_xlim(left=0)
+    ax.set_xlim(left=-5000)
     ax.set_xlabel("environment steps")
     ax.set_ylabel(f"recovered cells of {len(ALPHAS) * len(betas)} (validation grid, "
                   f"β {betas[0]:g}-{betas[-1]:g}°)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     fig.tight_layout()
     fig.savefig(args.out, dpi=120)
     print(f"wrote {args.out}")
