@@ -86,3 +86,24 @@ def make_random_policy(path, env, scale=0.3, seed=0, obs_dim=7):
 def random_policy():
     """random_policy(path, env, scale=..., seed=..., obs_dim=...) -> path."""
     return make_random_policy
+
+
+def assert_at_rest(runner, result, tilt_deg=0.3, speed=0.03, after_s=10.0):
+    """The rest test's goal after ``runner``'s last episode (``result``): the
+    tilt at most ``tilt_deg`` from ``after_s`` on and the ball at most
+    ``speed`` m/s in the world at the end (read from the plant: the heading
+    frame turns with the body, which spins slowly at rest)."""
+    import numpy as np
+
+    traj = result.trajectory
+    assert np.degrees(traj.beta[traj.time >= after_s]).max() <= tilt_deg
+    plant = runner.handles.model.plant
+    context = plant.GetMyContextFromRoot(runner.context)
+    v = plant.EvalBodySpatialVelocityInWorld(context, runner.handles.model.ball)
+    assert np.hypot(*v.translational()[:2]) <= speed
+
+
+@pytest.fixture(scope="session")
+def at_rest():
+    """at_rest(runner, result, ...): ``assert_at_rest``."""
+    return assert_at_rest

@@ -147,7 +147,7 @@ def test_a_missing_or_corrupt_plan_file_is_one_line_and_exit_2(tmp_path, kind):
     assert len(lines) == 1 and "plan file" in lines[0], proc.stderr
 
 
-def test_the_shipped_library_comes_to_rest_after_a_recovery(config):
+def test_the_shipped_library_comes_to_rest_after_a_recovery(config, at_rest):
     """From 14 deg toward 250 (off the report grid) the shipped library
     recovers and from 10 s to 30 s rests like the LQR: tilt at most 0.3 deg,
     the ball at most 0.03 m/s in the world at the end.  (Its heading frame
@@ -156,12 +156,7 @@ def test_the_shipped_library_comes_to_rest_after_a_recovery(config):
     result_runner = EpisodeRunner(config, "library")
     result = result_runner.run(250.0, 14.0, 30.0)
     assert result.recovered, result.summary()
-    traj = result.trajectory
-    assert np.degrees(traj.beta[traj.time >= 10.0]).max() <= 0.3
-    plant = result_runner.handles.model.plant
-    context = plant.GetMyContextFromRoot(result_runner.context)
-    v = plant.EvalBodySpatialVelocityInWorld(context, result_runner.handles.model.ball)
-    assert np.hypot(*v.translational()[:2]) <= 0.03
+    at_rest(result_runner, result)
 
 
 def test_compare_maps_the_library_beside_the_lqr(tmp_path):

@@ -8,7 +8,7 @@ from ballbot_drake.params import load_config
 from ballbot_drake.recovery import EpisodeRunner
 
 
-def test_recovers_where_the_lqr_falls_alike_under_the_symmetry_and_comes_to_rest(runner):
+def test_recovers_where_the_lqr_falls_alike_under_the_symmetry_and_comes_to_rest(runner, at_rest):
     """16 deg toward a wheel (the LQR's edge there is 13, lqr_free's 17 on the
     report grid): recovered, toward each wheel alike; the LQR falls.  From 10
     s to 30 s the tilt stays below 0.3 deg and the ball ends below 0.03 m/s
@@ -23,9 +23,4 @@ def test_recovers_where_the_lqr_falls_alike_under_the_symmetry_and_comes_to_rest
     result = free.run(90.0, 16.0, 30.0)
     assert result.recovered, result.summary()
     assert np.allclose(peaks, result.max_tilt_deg, atol=1e-6), (peaks, result.max_tilt_deg)
-    traj = result.trajectory
-    assert np.degrees(traj.beta[traj.time >= 10.0]).max() <= 0.3
-    plant = free.handles.model.plant
-    context = plant.GetMyContextFromRoot(free.context)
-    v = plant.EvalBodySpatialVelocityInWorld(context, free.handles.model.ball)
-    assert np.hypot(*v.translational()[:2]) <= 0.03
+    at_rest(free, result)

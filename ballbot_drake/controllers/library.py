@@ -63,10 +63,11 @@ from pydrake.systems.framework import LeafSystem
 from ..paths import PACKAGE_DIR
 from ..symmetry import direction_orbit
 from .base import Controller, ControllerPorts, register
+from .lqr import BALL_SHIFT
 
 DEFAULT_LIBRARY = PACKAGE_DIR / "data" / "library_plans.npz"
 FORMAT = 1
-V = np.array([1.0, -1.0, 0.0, 0.0])  # the ball's angle moved, the tilt kept
+V = BALL_SHIFT  # the ball's angle moved, the tilt kept (lqr.py)
 GRID_DT = 0.01  # s: the TVLQR's samples (the balance period)
 _TRIU = np.triu_indices(4)
 
