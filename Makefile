@@ -9,7 +9,11 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test lint install clean diagrams
 
 # --no-compile: pip would byte-compile every module of Drake, PyTorch and Ray
-# (half the install's time here); Python compiles the ones a run imports, once.
+# (half the install's time here); Python compiles the ones a run imports, once,
+# and caches them in __pycache__ -- unless PYTHONDONTWRITEBYTECODE is set, as it
+# is on these machines: then every process compiles torch again (2 s of a 4 s
+# import), and the test suite starts a hundred of them. Make's commands cache it.
+unexport PYTHONDONTWRITEBYTECODE
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -e '.[test]'

@@ -36,12 +36,11 @@ def user_errors():
 
     types = [ConfigError, EpisodeInputError, CellsError, UserError, FileNotFoundError,
              LibraryFileError]
-    try:
-        from ..policy_file import PolicyFileError
-
-        types.append(PolicyFileError)
-    except ImportError:  # pragma: no cover - torch missing
-        pass
+    # A policy file's error can only come from its module, which imports torch
+    # (2 s): taken where the command imported it, not imported for the handler.
+    policy_file = sys.modules.get("ballbot_drake.policy_file")
+    if policy_file is not None:
+        types.append(policy_file.PolicyFileError)
     return tuple(types)
 
 
