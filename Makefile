@@ -33,8 +33,13 @@ lint: $(STAMP)
 # (make test PYTEST_ARGS=--durations=20 lists the slowest tests).
 TEST_WORKERS ?= auto
 PYTEST_ARGS ?=
+# The tests simulate in their own processes, with tcmalloc where it is installed
+# (libtcmalloc-minimal4; the ballbot command restarts itself with it): a tenth
+# of the suite's time here, and the same results bit for bit (test_allocator.py).
+TEST_PRELOAD := $(shell $(PYTHON) -c "import ctypes.util; print(ctypes.util.find_library('tcmalloc_minimal') or '')" 2>/dev/null)
+
 test: lint
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup $(PYTEST_ARGS)
+	LD_PRELOAD="$(TEST_PRELOAD)$${LD_PRELOAD:+:$$LD_PRELOAD}" $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup $(PYTEST_ARGS)
 
 diagrams: $(STAMP)
 	$(BIN)/ballbot diagrams --out diagrams

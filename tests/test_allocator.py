@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ballbot_drake import allocator
-from ballbot_drake.allocator import find_library, loaded, preloaded
+from ballbot_drake.allocator import find_library, preloaded
 from ballbot_drake.training.config import load_training_config
 from ballbot_drake.training.remote_env import SubprocessEnv
 from ballbot_drake.typed_yaml import ConfigError
@@ -72,12 +72,12 @@ def test_children_started_inside_preload_it_and_the_environment_is_restored(monk
 
 
 @needs_tcmalloc
-@pytest.mark.skipif(loaded() != "system",
-                    reason="an allocator is preloaded: no child would run with the system's")
-def test_the_simulation_is_bit_for_bit_the_same_with_tcmalloc():
+def test_the_simulation_is_bit_for_bit_the_same_with_tcmalloc(monkeypatch):
     """An allocator does no arithmetic: a whole BallbotRecovery-v0 episode
     under noisy actions gives the same bits in an env process with tcmalloc
-    as in one with the system's malloc."""
+    as in one with the system's malloc.  (make test preloads tcmalloc into
+    the tests themselves: the children start without it.)"""
+    monkeypatch.delenv("LD_PRELOAD", raising=False)
     rng = np.random.default_rng(3)
     actions = np.clip(rng.normal(0.0, 0.3, (120, 2)), -1, 1)
     runs = {}
@@ -115,11 +115,11 @@ def test_the_allocators_module_lists_its_debian_packages():
 
 
 @needs_tcmalloc
-@pytest.mark.skipif(loaded() != "system",
-                    reason="an allocator is preloaded: reexec_with would do nothing")
-def test_reexec_restarts_once_with_the_allocator():
+def test_reexec_restarts_once_with_the_allocator(monkeypatch):
     """The ballbot command's restart: a process that calls reexec_with runs
-    again with tcmalloc, once (the restarted one does not restart)."""
+    again with tcmalloc, once (the restarted one does not restart).  Started
+    without the preload make test gives the tests themselves."""
+    monkeypatch.delenv("LD_PRELOAD", raising=False)
     script = ("import sys; from ballbot_drake.allocator import loaded, reexec_with; "
               "print(loaded(), flush=True); "
               "reexec_with('tcmalloc', [sys.executable, '-c', sys.argv[1], sys.argv[1]])")

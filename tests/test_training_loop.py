@@ -15,7 +15,6 @@ import torch
 
 from ballbot_drake import policy_file as policy_io
 from ballbot_drake.allocator import find_library
-from ballbot_drake.allocator import loaded as loaded_allocator
 from ballbot_drake.policy_file import load_policy
 from ballbot_drake.training.checkpoints import CHECKPOINT, read_checkpoint
 from ballbot_drake.training.config import load_training_config
@@ -282,9 +281,12 @@ def test_short_ballbot_run_checkpoints_and_resumes_exactly(tmp_path):
     assert policy.obs_dim == 7 and policy.env_id == "BallbotRecovery-v0"
 
 
-def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
+def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path, monkeypatch):
     """train.async_env: the env steps in its own process while the agent learns
-    (here with paper_fast.yaml's other speed options too)."""
+    (here with paper_fast.yaml's other speed options too).  The env process
+    starts without the preload make test gives the tests themselves, so that
+    it runs with the allocator the config names."""
+    monkeypatch.delenv("LD_PRELOAD", raising=False)
     def cfg(n):
         config = ballbot_config(n)
         config.train.async_env = True
@@ -303,10 +305,9 @@ def test_async_env_run_resumes_exactly_and_learns_from_the_same_data(tmp_path):
     train(cfg(102), tmp_path / "b", progress=False)
     assert_same_checkpoint(tmp_path / "a" / CHECKPOINT, tmp_path / "b" / CHECKPOINT)
     meta = json.loads((tmp_path / "b" / "policy.json").read_text())
-    if loaded_allocator() == "system":  # (an inherited preload would reach the child too)
-        assert meta["env_allocator"] == ("tcmalloc" if find_library("tcmalloc") else "system")
+    assert meta["env_allocator"] == ("tcmalloc" if find_library("tcmalloc") else "system")
     # The transitions are the sequential loop's (whose simulation runs with
-    # the system's malloc): the warm-up (50 steps, across an episode's end,
+    # this process's malloc): the warm-up (50 steps, across an episode's end,
     # where the env process drops the act sent ahead) bit for bit; then the
     # initial actor (the critic burns in for 10 updates, 20 steps), which acts
     # in the env process in NumPy, so to float32 rounding.
