@@ -36,8 +36,7 @@ PYTEST_ARGS ?=
 # The tests simulate in their own processes, with tcmalloc where it is installed
 # (libtcmalloc-minimal4; the ballbot command restarts itself with it): a tenth
 # of the suite's time here, and the same results bit for bit (test_allocator.py).
-TEST_PRELOAD := $(shell $(PYTHON) -c "import ctypes.util; print(ctypes.util.find_library('tcmalloc_minimal') or '')" 2>/dev/null)
-
+TEST_PRELOAD = $$($(BIN)/python -c 'from ballbot_drake.allocator import find_library; print(find_library("tcmalloc") or "")')
 test: lint
 	LD_PRELOAD="$(TEST_PRELOAD)$${LD_PRELOAD:+:$$LD_PRELOAD}" $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup $(PYTEST_ARGS)
 
