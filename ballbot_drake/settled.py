@@ -36,6 +36,7 @@ from functools import lru_cache
 
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.solvers import ScsSolver, SolverOptions
 from pydrake.symbolic import MakeVectorContinuousVariable, TaylorExpand
 from pydrake.systems.analysis import RegionOfAttraction, RegionOfAttractionOptions
 from pydrake.systems.framework import DiagramBuilder_
@@ -105,7 +106,12 @@ def _region(config_yaml: str) -> SettledRegion:
 def certified_level(config: Config) -> float:
     """The level of V = x' S x that ``RegionOfAttraction`` certifies for the
     design model closed with the LQR (continuous time, no drive limits), its
-    dynamics expanded to third order about upright.  About 30 s."""
+    dynamics expanded to third order about upright.
+
+    Solved by SCS at a tolerance of 1e-7 (3 s): one 69 x 69 Gram matrix,
+    which Drake's default interior-point solver (Clarabel) factors densely
+    at about 3.7 s an iteration (34 s); both give the level 0.70650244 for
+    the default robot, within 2e-8 of each other (2026-12-22)."""
     design = design_lqr(config)
     model, _, _ = build_design_model(config)
     builder = DiagramBuilder_[float]()
@@ -125,6 +131,11 @@ def certified_level(config: Config) -> float:
     candidate = sum(x[i] * (S[i, j] * x[j]) for i in range(4) for j in range(4))
     options.lyapunov_candidate = candidate
     options.state_variables = x
+    options.solver_id = ScsSolver.id()
+    solver_options = SolverOptions()
+    for tolerance in ("eps_abs", "eps_rel"):
+        solver_options.SetOption(ScsSolver.id(), tolerance, 1e-7)
+    options.solver_options = solver_options
     V = RegionOfAttraction(cubic, cubic.CreateDefaultContext(), options)
     # V = candidate / level: read the level off one state.
     probe = {xi: v for xi, v in zip(x, (0.0, 0.01, 0.0, 0.0))}

@@ -24,7 +24,7 @@ def region():
 @pytest.fixture(scope="module")
 def certified():
     """The level Drake's RegionOfAttraction certifies (a sum-of-squares
-    search, the slowest step here): found once for this module's tests."""
+    search, about 3 s): found once for this module's tests."""
     return certified_level(load_config())
 
 
