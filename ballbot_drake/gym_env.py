@@ -44,13 +44,13 @@ import gymnasium as gym
 import numpy as np
 from pydrake.gym import DrakeGymEnv
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from .diagram import add_controlled_ballbot, export_ports
 from .estimator import OBSERVATION_NAMES, StateIndex
 from .params import Config, load_config
 from .policy import OBSERVATION_SCALE, canonical_frame, normalize_observation, residual_scale
-from .recovery import MAX_BETA_DEG, FallDetector, apply_initial_tilt, cos_tilt, settled_state
+from .recovery import MAX_BETA_DEG, add_episode_monitor, apply_initial_tilt, cos_tilt, settled_state
 from .symmetry import move_observation, symmetry_matrices
 
 ENV_ID = "BallbotRecovery-v0"
@@ -107,6 +107,7 @@ def build_env_diagram(config: Config, reward_constant: float | None = None):
     reward = builder.AddNamedSystem("reward", RecoveryReward(reward_constant))
     builder.Connect(handles.estimator.GetOutputPort("tilt"), reward.get_input_port(0))
     builder.ExportOutput(reward.get_output_port(0), "reward")
+    add_episode_monitor(builder, handles, config)  # a fall ends the episode
     diagram = builder.Build()
     diagram.set_name("ballbot_gym_env")
     return diagram, handles
@@ -136,7 +137,7 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         self._handles = handles
         self._plant = handles.model.plant
         self._index = StateIndex(self._plant, handles.model.ball, handles.model.body)
-        self._detector = FallDetector(self._index, config)
+        self._monitor = diagram.GetSubsystemByName("episode_monitor")
         self._settled = settled_state(config)
         self._scale = residual_scale(config)
         # The agent's frame (None: the robot's).
@@ -151,7 +152,6 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         simulator = Simulator(diagram)
         # The simulator keeps this context for the env's life (reset reuses it).
         self._plant_context = self._plant.GetMyContextFromRoot(simulator.get_context())
-        simulator.set_monitor(self._monitor)
         n_obs = len(OBSERVATION_NAMES)
         super().__init__(
             simulator=simulator,
@@ -180,13 +180,6 @@ class BallbotRecoveryEnv(DrakeGymEnv):
     def _plant_positions(self) -> np.ndarray:
         return self._plant.GetPositions(self._plant_context)
 
-    def _monitor(self, root_context):
-        reason = self._detector(self._plant_positions())  # root_context: the simulator's
-        if reason is not None:
-            self._fall = reason
-            return EventStatus.ReachedTermination(self.simulator.get_system(), reason)
-        return EventStatus.DidNothing()
-
     # --- gym side ---------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = dict(options or {})
@@ -207,6 +200,7 @@ class BallbotRecoveryEnv(DrakeGymEnv):
                              f"{alpha}, {beta}")
         self._alpha, self._beta = float(alpha), float(beta)
         self._fall = None
+        self._monitor.reset()
         h = self._handles  # the controller's own per-episode state (the library's logs)
         h.controller.reset(h.controller_ports)
         simulator = self.simulator
@@ -249,6 +243,8 @@ class BallbotRecoveryEnv(DrakeGymEnv):
         try:
             status = simulator.AdvanceTo(target)
             terminated = status.reason() == status.ReturnReason.kReachedTerminationCondition
+            if self._monitor.fall is not None:
+                self._fall = self._monitor.fall[0]
         except RuntimeError:  # the contact solver failed: end, and say so
             solver_error, terminated = True, False
         obs = self._observe(context)

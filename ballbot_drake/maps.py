@@ -108,15 +108,16 @@ def init_worker(config_yaml: str, controller: "str | Controller", policy_path: s
     controller registered anywhere runs there too).  ``one_thread``: a
     worker process keeps to one core (not set when the cells run in the
     caller's own process)."""
-    if one_thread:
+    if one_thread:  # torch reads it when first imported
         os.environ.setdefault("OMP_NUM_THREADS", "1")
-        import torch  # heavy: only to keep a worker's torch to one thread
-
-        torch.set_num_threads(1)
     config = yaml_load_typed(schema=Config, data=config_yaml)
     policy = None
     if policy_path is not None:
-        from .policy import load_policy  # torch: only for a policy
+        import torch  # 1.8 s to import: only for a policy
+
+        if one_thread:
+            torch.set_num_threads(1)
+        from .policy import load_policy
 
         policy = load_policy(policy_path)
     _WORKER["runner"] = EpisodeRunner(config, controller, policy)

@@ -99,11 +99,7 @@ def add_ballbot(builder: DiagramBuilder, config: Config,
     hold the body or pin the ball).
     """
     plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
-    parser = Parser(plant)
-    if sdf.robot_matches_default(config):
-        parser.AddModels(str(sdf.SDF_PATH))
-    else:
-        _add_generated(parser, config)
+    _add_robot(Parser(plant), config)
     ball = plant.GetBodyByName("ball")
     body = plant.GetBodyByName("body")
     floor = _add_floor(plant, config)
@@ -131,9 +127,23 @@ def add_ballbot(builder: DiagramBuilder, config: Config,
     )
 
 
-def _add_generated(parser: Parser, config: Config) -> None:
-    """Parses the SDF generated for a non-default configuration."""
-    parser.AddModelsFromString(sdf.make_sdf(config), "sdf")
+def _add_robot(parser: Parser, config: Config) -> None:
+    """Parses the robot's SDF: the shipped file for the default robot, else
+    the one generated for ``config``."""
+    if sdf.robot_matches_default(config):
+        parser.AddModels(str(sdf.SDF_PATH))
+    else:
+        parser.AddModelsFromString(sdf.make_sdf(config), "sdf")
+
+
+def inertial_plant(config: Config) -> tuple[MultibodyPlant, RigidBody, RigidBody]:
+    """The robot's bodies and joints alone, finalised: (plant, ball, body).
+    No scene graph, so no geometry: its masses and inertias without the
+    cost of the ball's contact mesh (0.2 s of a diagram's 0.3 s)."""
+    plant = MultibodyPlant(0.0)
+    _add_robot(Parser(plant), config)
+    plant.Finalize()
+    return plant, plant.GetBodyByName("ball"), plant.GetBodyByName("body")
 
 
 def _add_ball_mesh(plant: MultibodyPlant, scene_graph: SceneGraph, ball: RigidBody,

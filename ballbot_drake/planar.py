@@ -28,7 +28,7 @@ from pydrake.math import RigidTransform, cos, sin
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from .model import build_plant_only
+from .model import inertial_plant
 from .params import Config, dump_config
 
 GRAVITY = 9.81
@@ -72,18 +72,17 @@ def planar_params(config: Config) -> PlanarParams:
 @lru_cache(maxsize=16)
 def _planar_params_cached(config_yaml: str) -> PlanarParams:
     config = yaml_load_typed(schema=Config, data=config_yaml)
-    builder, model = build_plant_only(config)
-    plant = model.plant
+    plant, _, body = inertial_plant(config)
     context = plant.CreateDefaultContext()
     above = [
         plant.get_body(i)
-        for i in plant.GetBodyIndices(model.body.model_instance())
+        for i in plant.GetBodyIndices(body.model_instance())
         if plant.get_body(i).name() != "ball"
     ]
     # Upright: body frame = world frame, origin at the ball centre.
-    plant.SetFreeBodyPose(context, model.body, RigidTransform())
+    plant.SetFreeBodyPose(context, body, RigidTransform())
     M_BBo_B = plant.CalcSpatialInertia(
-        context, model.body.body_frame(), [b.index() for b in above]
+        context, body.body_frame(), [b.index() for b in above]
     )
     mass = M_BBo_B.get_mass()
     com = M_BBo_B.get_com()

@@ -9,25 +9,43 @@ largest speed the motors reach in the task).  The gym adapter (``gym_env``) and
 in training and inside the diagram.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from .control.residual_gate import residual_gate
 from .estimator import OBSERVATION_NAMES
 from .params import Config
-from .policy_file import Policy, PolicyFileError, load_policy
 from .symmetry import CanonicalFrame
+
+if TYPE_CHECKING:
+    from .policy_file import Policy
 
 __all__ = [
     "OBSERVATION_SCALE",
     "canonical_frame",
-    "Policy",
-    "PolicyFileError",
+    "Policy",  # noqa: F822 (these three: __getattr__ below)
+    "PolicyFileError",  # noqa: F822
     "PolicySystem",
-    "load_policy",
+    "load_policy",  # noqa: F822
     "normalize_observation",
     "residual_scale",
 ]
+
+_FROM_POLICY_FILE = ("Policy", "PolicyFileError", "load_policy")
+
+
+def __getattr__(name: str):
+    """The policy file's names, imported on first use: ``policy_file`` needs
+    torch (1.8 s to import), which the simulation, the maps of controllers
+    without a policy and the training's env processes do without."""
+    if name in _FROM_POLICY_FILE:
+        from . import policy_file
+
+        return getattr(policy_file, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 # tilt (rad), tilt rate (rad/s), height z (m), ball velocity (m/s)
 OBSERVATION_SCALE = np.array([0.2, 0.2, 1.0, 1.0, 0.01, 0.5, 0.5])
@@ -52,6 +70,8 @@ def canonical_frame(config: Config, centre_deg: float | None) -> CanonicalFrame 
         return CanonicalFrame(config.robot.wheel_azimuths_deg, centre_deg,
                               config.controller.residual_wedge_blend_deg)
     except ValueError as err:
+        from .policy_file import PolicyFileError
+
         raise PolicyFileError(f"the policy acts in a canonical wedge this robot does not "
                               f"have: {err}") from None
 
@@ -72,7 +92,9 @@ class PolicySystem(LeafSystem):
     the simulation (``failed`` is then True) and the residual is set to zero.
     """
 
-    def __init__(self, policy: Policy, config: Config | None = None):
+    def __init__(self, policy: "Policy", config: Config | None = None):
+        from .policy_file import PolicyFileError
+
         super().__init__()
         config = config or Config()
         policy.check_observation_size(len(OBSERVATION_NAMES))

@@ -23,7 +23,7 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from . import controllers
@@ -81,9 +81,10 @@ def cos_tilt(q_body) -> float:
 class FallDetector:
     """Judges the plant's positions q: "tilt", "ball_out" or None.
 
-    It runs at every plant step, so it works on Python floats (the same
-    double arithmetic as ``cos_tilt`` on NumPy's, in the same order, at a
-    fraction of the cost per element)."""
+    It runs often (``EpisodeMonitor``), so it works on Python floats (the
+    same double arithmetic as ``cos_tilt`` on NumPy's, in the same order, at
+    a fraction of the cost per element).  The plant's positions q, or its
+    whole state [q, v]: the positions come first."""
 
     def __init__(self, index: StateIndex, config: Config):
         self._body = slice(index.body_q, index.body_q + 7)  # quaternion, position
@@ -102,6 +103,70 @@ class FallDetector:
         if dx * dx + dy * dy + dz * dz > self._offset_limit_sq:
             return "ball_out"
         return None
+
+
+class EpisodeMonitor(LeafSystem):
+    """Ends an episode once its outcome is known, from periodic events at the
+    balance loop's rate (``controller.period``), not at every plant step
+    (there a Python callback costs 5-7 % of a step, docs/time_step.md):
+
+    - a fall, ``FallDetector`` on the plant's state, every ``period``
+      (while ``check_fall``); ``fall`` is then (reason, time);
+    - with ``region`` set (``settled.SettledRegion``), every
+      SETTLED_CHECK_PERIOD whether the planar state is in it; ``settled_at``
+      is then the time.
+
+    Either returns ``ReachedTermination``, which ends ``AdvanceTo``.  Set the
+    attributes, and ``reset()``, before each episode.  A fall is caught
+    within one balance period of the plant step where it happens (35 degrees
+    of tilt, or the ball off the wheels: no robot comes back from there).
+    """
+
+    def __init__(self, detector: "FallDetector", period: float, state_size: int):
+        super().__init__()
+        self._detector = detector
+        self._state = self.DeclareVectorInputPort("plant_state", state_size)
+        self._planar = self.DeclareVectorInputPort("planar_state", 8)
+        self.DeclarePeriodicPublishEvent(period, period, self._check_fall)
+        self.DeclarePeriodicPublishEvent(SETTLED_CHECK_PERIOD, SETTLED_CHECK_PERIOD,
+                                         self._check_settled)
+        self.check_fall = True
+        self.region = None
+        self.reset()
+
+    def reset(self) -> None:
+        self.fall = None
+        self.settled_at = None
+
+    def _check_fall(self, context):
+        if not self.check_fall or self.fall is not None:
+            return EventStatus.DidNothing()
+        reason = self._detector(self._state.Eval(context))
+        if reason is None:
+            return EventStatus.DidNothing()
+        self.fall = (reason, context.get_time())
+        return EventStatus.ReachedTermination(self, reason)
+
+    def _check_settled(self, context):
+        if self.region is None or self.fall is not None:
+            return EventStatus.DidNothing()
+        if self.region.contains(self._planar.Eval(context)):
+            self.settled_at = context.get_time()
+            return EventStatus.ReachedTermination(self, "settled")
+        return EventStatus.DidNothing()
+
+
+def add_episode_monitor(builder: DiagramBuilder, handles, config: Config) -> EpisodeMonitor:
+    """An ``EpisodeMonitor`` on the plant's state and the estimator's planar state."""
+    plant = handles.model.plant
+    index = StateIndex(plant, handles.model.ball, handles.model.body)
+    monitor = builder.AddNamedSystem("episode_monitor", EpisodeMonitor(
+        FallDetector(index, config), config.controller.period,
+        plant.num_positions() + plant.num_velocities()))
+    builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("plant_state"))
+    builder.Connect(handles.estimator.GetOutputPort("planar_state"),
+                    monitor.GetInputPort("planar_state"))
+    return monitor
 
 
 def apply_initial_tilt(plant, plant_context, settled: "SettledState", alpha_deg: float,
@@ -191,6 +256,7 @@ class EpisodeRunner:
         self.handles = add_controlled_ballbot(builder, config, controller, meshcat=meshcat)
         controller.connect(builder, self.handles)
         export_ports(builder, self.handles)
+        self._monitor = add_episode_monitor(builder, self.handles, config)
         self._loggers = {}
         if log:
             h = self.handles
@@ -216,10 +282,7 @@ class EpisodeRunner:
         self._detector = FallDetector(self._index, config)
         # The region where an episode may stop as recovered (settled.py).
         self._region = settled_region(config)
-        self._planar_state = self.handles.estimator.GetOutputPort("planar_state")
-        self._estimator_context = self.handles.estimator.GetMyContextFromRoot(self.context)
         self._settled_at = None
-        self._next_check = 0.0
 
     # --- initial state -------------------------------------------------
     def set_initial_state(self, alpha_deg: float, beta_deg: float) -> None:
@@ -232,25 +295,6 @@ class EpisodeRunner:
             logger.FindMutableLog(self.context).Clear()
 
     # --- the episode ------------------------------------------------------
-    def _monitor(self, root_context):
-        reason = self.fall_reason(self._plant_positions())  # root_context: self.context
-        if reason is not None:
-            self._fall = (reason, root_context.get_time())
-            return EventStatus.ReachedTermination(self.diagram, reason)
-        return EventStatus.DidNothing()
-
-    def _monitor_settled(self, root_context):
-        """``_monitor``, and every SETTLED_CHECK_PERIOD whether the state is in
-        the settled region: then the episode stops, recovered."""
-        status = self._monitor(root_context)
-        t = root_context.get_time()
-        if self._fall is None and t >= self._next_check:
-            self._next_check = t + SETTLED_CHECK_PERIOD
-            if self._region.contains(self._planar_state.Eval(self._estimator_context)):
-                self._settled_at = t
-                return EventStatus.ReachedTermination(self.diagram, "settled")
-        return status
-
     def _plant_positions(self) -> np.ndarray:
         return self.plant.GetPositions(self._plant_context)
 
@@ -275,23 +319,19 @@ class EpisodeRunner:
                 raise ValueError("recording needs a runner built with meshcat")
             visualizer.DeleteRecording()
             visualizer.StartRecording(set_transforms_while_recording=False)
-        self._fall = None
-        self._settled_at = None
-        self._next_check = 0.0
         h = self.handles
         h.controller.reset(h.controller_ports)
         if self.handles.push_system is not None and self.config.truth.push_along_alpha:
             self.handles.push_system.set_direction(alpha_deg)
-        if (stop_on_fall and stop_when_settled and self._region is not None
-                and h.controller.settled_stop(self.config)):
-            self.simulator.set_monitor(self._monitor_settled)
-        elif stop_on_fall:
-            self.simulator.set_monitor(self._monitor)
-        else:
-            self.simulator.clear_monitor()
+        monitor = self._monitor
+        monitor.reset()
+        monitor.check_fall = stop_on_fall
+        monitor.region = (self._region if stop_on_fall and stop_when_settled
+                          and h.controller.settled_stop(self.config) else None)
         self.simulator.Initialize()
         start = time.perf_counter()
         self.simulator.AdvanceTo(duration_s)
+        self._fall, self._settled_at = monitor.fall, monitor.settled_at
         failure = h.controller.failure(h.controller_ports)
         if failure is not None:
             self._fall = (failure, self.context.get_time())

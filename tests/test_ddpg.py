@@ -424,7 +424,7 @@ def test_wedge_blended_actor_is_the_diagrams_blend():
     same actor, the same blend, including tilts on and beside the edges."""
     from ballbot_drake.policy import OBSERVATION_SCALE
     from ballbot_drake.symmetry import CanonicalFrame
-    from ballbot_drake.training.ballbot import WedgeBlendedActor
+    from ballbot_drake.training.wedge_actor import WedgeBlendedActor
 
     torch.manual_seed(3)
     actor = Actor(7, 2, [32, 32], layer_norm=True, final_layer_init=None)

@@ -109,7 +109,7 @@ class DDPGConfig:
     # Act, and learn, as the compound controller in the diagram applies the
     # actor: in a canonical wedge, blended across its edges
     # (controller.residual_wedge_blend_deg of the env's config;
-    # ddpg.WedgeBlendedActor); in the robot's frame or with the blend at 0,
+    # wedge_actor.WedgeBlendedActor); in the robot's frame or with the blend at 0,
     # the plain actor.  The gym env itself does not blend (it cannot: the
     # blend evaluates the actor twice); off, a policy learns without the
     # blend it is deployed with.  Not in the paper: an extension.

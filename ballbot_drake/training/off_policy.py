@@ -29,10 +29,10 @@ from torch import nn
 
 from ballbot_drake.actions import scale_action, unscale_action
 from ballbot_drake.networks import Actor
-from ballbot_drake.training.ballbot import applied_actor
 from ballbot_drake.training.noise import ActionNoise, make_noise
 from ballbot_drake.training.numpy_actor import NumpyActor, numpy_actor
 from ballbot_drake.training.replay import Batch
+from ballbot_drake.training.wedge_actor import applied_actor
 
 
 class OffPolicyAlgorithm(ABC):
@@ -116,7 +116,7 @@ class OffPolicyAlgorithm(ABC):
 
     def applied(self, actor: nn.Module) -> nn.Module:
         """``actor`` as the environment's controller applies it (``policy``, and
-        any target network that stands for it): see ``ballbot.applied_actor``."""
+        any target network that stands for it): see ``wedge_actor.applied_actor``."""
         return applied_actor(actor, getattr(self.config, "wedge_blend", False),
                              self.canonical_frame)
 
