@@ -32,6 +32,12 @@ LONG_FIRST = (
     "tests/test_training_loop.py::test_short_ballbot_run_checkpoints_and_resumes_exactly",
     "tests/test_cli.py::test_demo_end_to_end_on_a_tiny_grid",
     "tests/test_mpc.py::test_mpc_recovers_small_tilts_in_12_directions",
+    "tests/test_map_task.py::test_map_task_with_curriculum_resumes_exactly",
+    "tests/test_map_task.py::test_curriculum_on_env_workers_draws_the_same_starts",
+    "tests/test_bound.py::test_symmetric_directions_agree_near_the_edge",
+    "tests/test_bound.py::test_a_recovery_from_14_degrees_toward_a_wheel_is_found",
+    "tests/test_bound.py::test_bound_program_feasible_small_infeasible_far_beyond",
+    "tests/test_examples.py::test_map_saved_policy",
 )
 
 
