@@ -1,6 +1,5 @@
 """The planar model, its linearisation and the LQR."""
 
-import control as ct
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -64,6 +63,8 @@ def test_design_model_is_the_torque_model_closed_with_the_speed_loop(config, des
 
 
 def test_lqr_gain_agrees_with_python_control(design):
+    import control as ct  # 2.7 s to import (scipy.signal, pyplot): here, not at collection
+
     K, _, _ = ct.lqr(design.A, design.B, design.Q, design.R)
     np.testing.assert_allclose(design.K, K, rtol=1e-6)
     assert np.all(design.closed_loop_eigenvalues.real < 0)
