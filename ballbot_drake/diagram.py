@@ -93,35 +93,35 @@ def add_controlled_ballbot(
         "estimator",
         Estimator(plant, model.ball, model.body, config.robot.ball_radius),
     )
-    builder.Connect(plant.get_state_output_port(), estimator.get_input_port(0))
+    builder.Connect(model.state_output, estimator.get_input_port(0))
     speed = builder.AddNamedSystem("wheel_speed", MatrixGain(wheel_speed_selector(model)))
-    builder.Connect(plant.get_state_output_port(), speed.get_input_port())
+    builder.Connect(model.state_output, speed.get_input_port())
     sensed = Sensed(**add_sensors(builder, config, {
         "planar_state": estimator.GetOutputPort("planar_state"),
         "observation": estimator.GetOutputPort("observation"),
         "wheel_speed": speed.get_output_port()}))
-    push = add_push(builder, config.truth, plant, model.body)
+    push = add_push(builder, config.truth, model.applied_force_input, model.body)
 
     ports = controller.add_to(builder, config, sensed)
     if ports.virtual_target is None:  # drives off
         zero = builder.AddNamedSystem("drives_off", ConstantVectorSource(np.zeros(3)))
-        builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+        builder.Connect(zero.get_output_port(), model.actuation_input)
         target_source = torque_source = zero.get_output_port()
     else:
         target_source, torque_source = _add_drives(builder, config, truth, ports.virtual_target,
-                                                   sensed, plant)
+                                                   sensed, model.actuation_input)
     inputs = list(ports.inputs.values())
     visualizer = None
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, model.scene_graph, meshcat,
+            builder, model.query_output, meshcat,
             MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 50),
         )
     return BallbotHandles(model, estimator, speed, target_source, torque_source,
                           inputs[0] if inputs else None, controller, ports, visualizer, push)
 
 
-def _add_drives(builder, config, truth, virtual_target, sensed, plant):
+def _add_drives(builder, config, truth, virtual_target, sensed, actuation_input):
     """The omniwheel kinematics (virtual-wheel to motor speeds) and the motor
     drives (the simulated robot's, ``truth``) between the controller's targets
     and the plant, the targets ``truth.delay_steps`` plant steps late; returns
@@ -133,19 +133,19 @@ def _add_drives(builder, config, truth, virtual_target, sensed, plant):
     builder.Connect(add_delay(builder, truth, kinematics.get_output_port()),
                     motors.GetInputPort("target_speed"))
     builder.Connect(sensed.wheel_speed, motors.GetInputPort("wheel_speed"))
-    builder.Connect(motors.get_output_port(0), plant.get_actuation_input_port())
+    builder.Connect(motors.get_output_port(0), actuation_input)
     return kinematics.get_output_port(), motors.get_output_port(0)
 
 
 def export_ports(builder: DiagramBuilder, handles: BallbotHandles) -> None:
-    plant = handles.model.plant
-    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    model = handles.model
+    builder.ExportOutput(model.state_output, "plant_state")
     for name in ("observation", "planar_state", "tilt", "ball_offset", "height"):
         builder.ExportOutput(handles.estimator.GetOutputPort(name), name)
     builder.ExportOutput(handles.motor_speed.get_output_port(), "motor_speed")
     builder.ExportOutput(handles.motor_target, "motor_target")
     builder.ExportOutput(handles.motor_torque, "motor_torque")
-    builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+    builder.ExportOutput(model.contact_results_output, "contact_results")
     for name, port in handles.controller_ports.inputs.items():
         if port is handles.residual_input:  # (not connected from outside)
             builder.ExportInput(port, name)
@@ -168,3 +168,9 @@ def build_diagram(
     diagram = builder.Build()
     diagram.set_name(f"ballbot_{handles.controller.name}")
     return diagram
+
+
+def plant_of(diagram: Diagram):
+    """The MultibodyPlant of a diagram from ``build_diagram`` (it lies in the
+    "ballbot_plant" sub-diagram, ``model.add_ballbot``)."""
+    return diagram.GetSubsystemByName("ballbot_plant").GetSubsystemByName("plant")

@@ -6,11 +6,13 @@ filters and the contact configuration to a DiagramBuilder and returns a
 rest of the project uses (ball, body, hub joints).
 """
 
+import functools
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.yaml import yaml_load_typed
 from pydrake.geometry import (
     AddCompliantHydroelasticProperties,
     AddCompliantHydroelasticPropertiesForHalfSpace,
@@ -32,10 +34,10 @@ from pydrake.multibody.plant import (
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import RevoluteJoint, RigidBody
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
 from . import ball_mesh, sdf
-from .params import Config
+from .params import Config, dump_config
 
 
 @dataclass
@@ -46,6 +48,13 @@ class BallbotModel:
     body: RigidBody
     wheel_joints: list[RevoluteJoint]
     wheel_geometry: list[sdf.WheelGeometry]
+    # The ports to wire in the builder the model was added to: the plant's
+    # and the scene graph's own, or those of the diagram that holds them.
+    state_output: OutputPort
+    actuation_input: InputPort
+    applied_force_input: InputPort
+    contact_results_output: OutputPort
+    query_output: OutputPort
 
     @property
     def num_rollers(self) -> int:
@@ -96,8 +105,60 @@ def add_ballbot(builder: DiagramBuilder, config: Config,
     """Adds plant, scene graph, floor and filters; finalises the plant.
 
     ``before_finalize(plant)`` may add joints or welds first (tests use it to
-    hold the body or pin the ball).
+    hold the body or pin the ball); the plant and scene graph are then added
+    to ``builder`` itself.  Without it they come as one diagram, named
+    "ballbot_plant", cloned from a prototype built once per config: Drake
+    makes the ball's contact mesh (8192 tetrahedra) as the geometry is
+    registered, 0.17 s of a 0.18 s build, and a clone copies it in 0.01 s.
+    Wire the model through its ports (``BallbotModel.state_output`` ...),
+    which are the sub-diagram's there.
     """
+    if before_finalize is not None:
+        return _add_plant(builder, config, before_finalize)
+    # The plant is made of these three sections alone (sdf.make_sdf, and
+    # here): configs that differ elsewhere share a prototype.
+    prototype = _prototype(dump_config(Config(robot=config.robot, contact=config.contact,
+                                              motor=config.motor)))
+    plant_diagram = builder.AddNamedSystem("ballbot_plant", prototype.Clone())
+    plant = plant_diagram.GetSubsystemByName("plant")
+    ports = {name: (plant_diagram.GetOutputPort(name) if name.endswith("output")
+                    else plant_diagram.GetInputPort(name)) for name in _PORTS}
+    return BallbotModel(
+        plant=plant,
+        scene_graph=plant_diagram.GetSubsystemByName("scene_graph"),
+        ball=plant.GetBodyByName("ball"),
+        body=plant.GetBodyByName("body"),
+        wheel_joints=[plant.GetJointByName(f"wheel{i}") for i in range(3)],
+        wheel_geometry=sdf.wheel_geometry(config.robot),
+        **ports,
+    )
+
+
+_PORTS = ("state_output", "actuation_input", "applied_force_input",
+          "contact_results_output", "query_output")
+
+
+@functools.lru_cache(maxsize=8)
+def _prototype(config_yaml: str):
+    """The diagram of plant and scene graph for a config, its ports
+    exported under ``_PORTS``' names."""
+    config = yaml_load_typed(schema=Config, data=config_yaml)
+    builder = DiagramBuilder()
+    model = _add_plant(builder, config)
+    for name in _PORTS:
+        port = getattr(model, name)
+        if name.endswith("output"):
+            builder.ExportOutput(port, name)
+        else:
+            builder.ExportInput(port, name)
+    diagram = builder.Build()
+    diagram.set_name("ballbot_plant")
+    return diagram
+
+
+def _add_plant(builder: DiagramBuilder, config: Config,
+               before_finalize: Callable[[MultibodyPlant], None] | None = None
+               ) -> BallbotModel:
     plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
     _add_robot(Parser(plant), config)
     ball = plant.GetBodyByName("ball")
@@ -124,6 +185,11 @@ def add_ballbot(builder: DiagramBuilder, config: Config,
         body=body,
         wheel_joints=joints,
         wheel_geometry=sdf.wheel_geometry(config.robot),
+        state_output=plant.get_state_output_port(),
+        actuation_input=plant.get_actuation_input_port(),
+        applied_force_input=plant.get_applied_spatial_force_input_port(),
+        contact_results_output=plant.get_contact_results_output_port(),
+        query_output=scene_graph.get_query_output_port(),
     )
 
 

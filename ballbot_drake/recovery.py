@@ -163,7 +163,7 @@ def add_episode_monitor(builder: DiagramBuilder, handles, config: Config) -> Epi
     monitor = builder.AddNamedSystem("episode_monitor", EpisodeMonitor(
         FallDetector(index, config), config.controller.period,
         plant.num_positions() + plant.num_velocities()))
-    builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("plant_state"))
+    builder.Connect(handles.model.state_output, monitor.GetInputPort("plant_state"))
     builder.Connect(handles.estimator.GetOutputPort("planar_state"),
                     monitor.GetInputPort("planar_state"))
     return monitor

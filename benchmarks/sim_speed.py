@@ -37,7 +37,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 from pydrake.systems.analysis import Simulator  # noqa: E402
 
-from ballbot_drake.diagram import build_diagram  # noqa: E402
+from ballbot_drake.diagram import build_diagram, plant_of  # noqa: E402
 from ballbot_drake.estimator import inclination  # noqa: E402
 from ballbot_drake.params import load_config  # noqa: E402
 from ballbot_drake.recovery import (  # noqa: E402
@@ -49,7 +49,7 @@ from ballbot_drake.recovery import (  # noqa: E402
 
 def time_bare(config, alpha, beta, duration, repeats):
     diagram = build_diagram(config, "lqr")
-    plant = diagram.GetSubsystemByName("plant")
+    plant = plant_of(diagram)
     settled = settled_state(config)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

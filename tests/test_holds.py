@@ -20,7 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from ballbot_drake.control.sample_hold import SampleAndHold
-from ballbot_drake.diagram import build_diagram
+from ballbot_drake.diagram import build_diagram, plant_of
 from ballbot_drake.model import plant_config
 from ballbot_drake.recovery import apply_initial_tilt, settled_state
 
@@ -60,7 +60,7 @@ def _velocities_after_one_step(config, controller, residual=None, policy=None, b
     config = copy.deepcopy(config)
     config.controller.residual_gate_deg = gate_deg
     diagram = build_diagram(config, controller, policy=policy)
-    plant = diagram.GetSubsystemByName("plant")
+    plant = plant_of(diagram)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     apply_initial_tilt(plant, plant.GetMyMutableContextFromRoot(context),

@@ -156,3 +156,53 @@ def test_ball_alone_rolls_straight_and_slows_gently_in_every_direction(config):
     # the 0.04 m mesh in Drake's pose rolled 0.5 % farther one way than another).
     assert all(0.3 < a < speed for a in along), along
     assert max(along) - min(along) < 1e-3, along
+
+
+def _falling_robot_state(config, before_finalize=None) -> np.ndarray:
+    """The plant's state after 0.2 s of the settled robot tilted by 5 degrees,
+    its drives off (no controller), from ``add_ballbot``."""
+    from ballbot_drake.model import add_ballbot
+    from ballbot_drake.recovery import apply_initial_tilt
+
+    builder = DiagramBuilder()
+    model = add_ballbot(builder, config, before_finalize)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = model.plant.GetMyMutableContextFromRoot(context)
+    port = model.actuation_input  # the plant's own, or its sub-diagram's
+    port.FixValue(port.get_system().GetMyMutableContextFromRoot(context), np.zeros(3))
+    apply_initial_tilt(model.plant, plant_context, settled_state(config), 30.0, 5.0)
+    simulator.AdvanceTo(0.2)
+    return model.plant.GetPositionsAndVelocities(plant_context).copy()
+
+
+def test_a_cloned_plant_simulates_as_one_built_directly(config):
+    """add_ballbot clones the plant from a prototype (the ball's contact mesh
+    is made once per config); with ``before_finalize`` it builds it in the
+    builder itself.  The two move alike to the bit."""
+    np.testing.assert_array_equal(_falling_robot_state(config),
+                                  _falling_robot_state(config, lambda plant: None))
+
+
+def test_the_prototype_follows_the_sections_the_plant_is_made_of(config):
+    """Configs that differ outside robot, contact and motor share a plant;
+    a truth factor (applied to those sections) gives another."""
+    import copy
+
+    from ballbot_drake.model import add_ballbot
+    from ballbot_drake.params import truth_config
+
+    def body_mass(cfg):
+        model = add_ballbot(DiagramBuilder(), truth_config(cfg))
+        plant = model.plant
+        return sum(plant.get_body(i).default_mass()
+                   for i in plant.GetBodyIndices(model.body.model_instance())
+                   if plant.get_body(i).name() != "ball")
+
+    other_episode = copy.deepcopy(config)
+    other_episode.episode.duration = 2.0
+    heavier = copy.deepcopy(config)
+    heavier.truth.body_mass = 1.2
+    assert body_mass(other_episode) == body_mass(config)
+    assert body_mass(heavier) == pytest.approx(1.2 * body_mass(config), rel=1e-9)

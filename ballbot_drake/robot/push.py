@@ -40,11 +40,12 @@ class Push(LeafSystem):
         output.set_value([self._force] if self._start <= t < self._end else [])
 
 
-def add_push(builder, truth: TruthParams, plant, body):
-    """The push of ``truth`` on ``body`` into the plant's applied forces, or
-    None when ``truth.push_impulse`` is 0."""
+def add_push(builder, truth: TruthParams, applied_force_input, body):
+    """The push of ``truth`` on ``body`` into the plant's applied forces (its
+    ``applied_force_input`` port, ``model.BallbotModel``), or None when
+    ``truth.push_impulse`` is 0."""
     if truth.push_impulse <= 0:
         return None
     push = builder.AddNamedSystem("push", Push(truth, body))
-    builder.Connect(push.get_output_port(), plant.get_applied_spatial_force_input_port())
+    builder.Connect(push.get_output_port(), applied_force_input)
     return push
