@@ -30,7 +30,7 @@ from . import controllers
 from .controllers import Controller, ControllerError
 from .diagram import add_controlled_ballbot, export_ports
 from .estimator import StateIndex, inclination
-from .params import Config, dump_config, truth_config
+from .params import Config, EpisodeParams, GymParams, MpcParams, dump_config, truth_config
 from .settled import settled_region
 
 MAX_BETA_DEG = 60.0
@@ -454,6 +454,9 @@ def settled_state(config: Config) -> SettledState:
     t = quiet.truth
     t.tilt_noise_deg = t.rate_noise_deg_s = t.velocity_noise = t.wheel_speed_noise = 0.0
     t.delay_steps, t.push_impulse = 0, 0.0
+    # Nor do the MPC's, the episodes' or the gym env's settings play a part:
+    # configs that differ there share the settled state.
+    quiet.mpc, quiet.episode, quiet.gym = MpcParams(), EpisodeParams(), GymParams()
     key = dump_config(quiet)
     if key in _SETTLED:
         return _SETTLED[key]
