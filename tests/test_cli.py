@@ -105,11 +105,12 @@ def test_demo_end_to_end_on_a_tiny_grid(tmp_path):
         assert m["cells"] == 6 and m["cells_computed"] == 1 and m["symmetry"] is True
         assert (out / f"replay_{name}.html").stat().st_size > 100_000
         assert (out / f"recovery_{name}.png").is_file()
-    m = summary["maps"]["library"]
-    assert m["cells"] == 6 and m["cells_computed"] == 1 and m["symmetry"] is True
-    assert summary["library_area_ratio"] is not None
-    for png in ("comparison.png", "comparison_mpc.png", "comparison_library.png",
-                "time_figures.png"):
+    for name in ("lqr_free", "library"):
+        m = summary["maps"][name]
+        assert m["cells"] == 6 and m["cells_computed"] == 1 and m["symmetry"] is True
+        assert summary[f"{name}_area_ratio"] is not None
+    for png in ("comparison.png", "comparison_lqr_free.png", "comparison_mpc.png",
+                "comparison_library.png", "time_figures.png"):
         assert (out / png).stat().st_size > 10_000
 
 

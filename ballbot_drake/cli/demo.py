@@ -1,17 +1,18 @@
 """``ballbot demo``: the main job, the paper's evaluation in one folder.
 
-1. the LQR, the shipped compound policy, the constrained MPC and the library
+1. the LQR, the position-free LQR (lqr_free: about the anchor nearest the
+   ball), the shipped compound policy, the constrained MPC and the library
    controller (the bound's plans tracked by TVLQR) on a coarse recovery-area
    map, with the comparison figures (comparison.png: LQR and compound;
-   comparison_mpc.png: LQR and MPC; comparison_library.png: LQR and the
-   library); by default one direction of
+   comparison_lqr_free.png, comparison_mpc.png, comparison_library.png: LQR
+   and each of the others); by default one direction of
    each orbit of the robot's symmetry is run and the rest are its images
    (--no-symmetry runs every direction: all 12 of the default 30-deg grid);
 2. a tilt where the LQR falls and the compound controller recovers, picked
    from the maps (the paper's example is alpha 210, beta 7.5), and for it
    the paper's figures 7 and 9 (tilt and motor speeds over the first 1.25 s,
    both controllers) and an HTML replay of each;
-3. a summary table of the four controllers on stdout (and summary.json).
+3. a summary table of the five controllers on stdout (and summary.json).
 """
 
 import argparse
@@ -31,6 +32,8 @@ from .common import (
     policy_path_from,
     print_map_summary,
 )
+
+CONTROLLERS = ("lqr", "lqr_free", "compound", "mpc", "library")  # the table's order
 
 # The help text: the docstring above, less its first line (none under python -OO).
 DESCRIPTION = __doc__.split("\n", 1)[1].strip() if __doc__ else None
@@ -73,17 +76,18 @@ def run_demo(args) -> int:
     duration = duration_from(args, config)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"ballbot demo: {len(grid.cells())} tilts x 4 controllers, {duration:g} s each; "
-          f"policy {policy_path}", flush=True)
+    print(f"ballbot demo: {len(grid.cells())} tilts x {len(CONTROLLERS)} controllers, "
+          f"{duration:g} s each; policy {policy_path}", flush=True)
     if args.symmetry:
         print(f"  run at alpha {', '.join(f'{a:g}' for a in representatives(config, grid))} "
               "deg; the other directions are their images under the robot's symmetry "
               "(--no-symmetry: run them all)", flush=True)
     maps, comparison = compare_maps(config, grid, duration, policy_path, out,
                                     folder=lambda name: f"map_{name}", mpc=True,
-                                    symmetry=args.symmetry, others=("library",),
+                                    symmetry=args.symmetry, others=("lqr_free", "library"),
                                     **backend_from(args))
     plot_comparison(maps["lqr"], maps["compound"], out / "comparison.png")
+    plot_comparison(maps["lqr"], maps["lqr_free"], out / "comparison_lqr_free.png")
     plot_comparison(maps["lqr"], maps["mpc"], out / "comparison_mpc.png")
     plot_comparison(maps["lqr"], maps["library"], out / "comparison_library.png")
 
@@ -104,6 +108,7 @@ def run_demo(args) -> int:
         "only_compound": comparison["only_compound"],
         "only_lqr": comparison["only_lqr"],
         "mpc_area_ratio": comparison["mpc"]["area_ratio"],
+        "lqr_free_area_ratio": comparison["lqr_free"]["area_ratio"],
         "library_area_ratio": comparison["library"]["area_ratio"],
         "case": {"alpha_deg": alpha, "beta_deg": beta, "why": why,
                  "episodes": {n: e.summary() for n, e in episodes.items()}},
@@ -117,7 +122,7 @@ def run_demo(args) -> int:
     print()
     print(f"{'controller':<10} {'recovered':>10} {'fraction':>9} {'area deg^2':>11} "
           f"{'case outcome':>24}")
-    for name in ("lqr", "compound", "mpc", "library"):
+    for name in CONTROLLERS:
         s = maps[name].summary()
         e = episodes.get(name)
         outcome = "-" if e is None else "recovered" if e.recovered else (
@@ -130,13 +135,14 @@ def run_demo(args) -> int:
     if ratio is None:
         print("area ratios: the LQR recovers nothing")
     else:
-        print(f"area ratio compound/LQR: {ratio:.2f}; MPC/LQR: {mpc_ratio:.2f}; library/LQR: "
-              f"{comparison['library']['area_ratio']:.2f}")
-    for name in ("lqr", "compound", "mpc", "library"):
+        print(f"area ratio compound/LQR: {ratio:.2f}; lqr_free/LQR: "
+              f"{comparison['lqr_free']['area_ratio']:.2f}; MPC/LQR: {mpc_ratio:.2f}; "
+              f"library/LQR: {comparison['library']['area_ratio']:.2f}")
+    for name in CONTROLLERS:
         print_map_summary(maps[name].summary())
-    print(f"\nwrote {out}/: comparison.png, comparison_mpc.png, comparison_library.png, "
+    print(f"\nwrote {out}/: comparison.png, comparison_{{lqr_free,mpc,library}}.png, "
           f"time_figures.png, recovery_{{lqr,compound,mpc}}.png, "
-          f"replay_{{lqr,compound,mpc}}.html, map_{{lqr,compound,mpc,library}}/, "
+          f"replay_{{lqr,compound,mpc}}.html, map_{{{','.join(CONTROLLERS)}}}/, "
           f"summary.json  ({summary['wall_s']:.0f} s, malloc: "
           f"{summary['malloc']})")
     return 0
