@@ -108,7 +108,8 @@ class FallDetector:
 class EpisodeMonitor(LeafSystem):
     """Ends an episode once its outcome is known, from periodic events at the
     balance loop's rate (``controller.period``), not at every plant step
-    (there a Python callback costs 5-7 % of a step, docs/time_step.md):
+    (there a Python callback cost a few per cent of a recovery,
+    docs/time_step.md#speed):
 
     - a fall, ``FallDetector`` on the plant's state, every ``period``
       (while ``check_fall``); ``fall`` is then (reason, time);
